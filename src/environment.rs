@@ -31,7 +31,7 @@ use std::fs::File;
 use std::io::BufReader;
 use std::path::{Path, PathBuf};
 
-use glam::{Vec2, Vec3};
+use glam::{Vec2, Vec3, Vec3A};
 
 use crate::{Error, Result};
 
@@ -83,11 +83,13 @@ pub mod latlong {
     use super::PI;
     use glam::{Vec2, Vec3};
 
-    /// Direction (any length > 0) → (u, v) ∈ [0, 1]².
+    /// Direction (any length > 0) → (u, v) ∈ [0, 1]². θ is taken as atan2(√(x² + z²), y),
+    /// which is accurate at the poles (unlike acos), both angles by [`atan2`](super::atan2).
+    #[inline]
     pub fn dir_to_uv(d: Vec3) -> Vec2 {
-        let phi = d.x.atan2(-d.z);
-        let theta = d.x.hypot(d.z).atan2(d.y);
-        Vec2::new(0.5 + phi / (2.0 * PI), theta / PI)
+        let phi = super::atan2(d.x, -d.z);
+        let theta = super::atan2((d.x * d.x + d.z * d.z).sqrt(), d.y);
+        Vec2::new(0.5 + phi * (0.5 / PI), theta * (1.0 / PI))
     }
 
     /// (u, v) → unit direction: φ = 2π (u − ½), θ = π v,
@@ -114,9 +116,10 @@ pub mod angular {
     use glam::{Vec2, Vec3};
 
     /// Direction (any length > 0) → (u, v) ∈ [0, 1]², inside the inscribed disk.
+    #[inline]
     pub fn dir_to_uv(d: Vec3) -> Vec2 {
-        let s = d.x.hypot(d.y);
-        let r = s.atan2(-d.z) / PI; // angle from −Z, in [0, 1]
+        let s = (d.x * d.x + d.y * d.y).sqrt();
+        let r = super::atan2(s, -d.z) * (1.0 / PI); // angle from −Z, in [0, 1]
         let (a, b) = if s > 0.0 {
             (d.x / s * r, d.y / s * r)
         } else {
@@ -140,12 +143,60 @@ pub mod angular {
     }
 }
 
+/// `atan2(y, x)` in [−π, π], to within 4·10⁻⁷ rad (the polynomial's 1.3·10⁻⁷ plus f32
+/// rounding; an ulp of π is 2.4·10⁻⁷): the octant is
+/// reduced to a = min(|x|, |y|) / max(|x|, |y|) ∈ [0, 1], where
+/// atan(a) ≈ a·P(a²) with P a degree-7 polynomial fitted to minimise the largest error on
+/// [0, 1] (coefficients fitted for specula, see the test); then atan2 = π/2 − atan(a) when
+/// |y| > |x|, π − that when x < 0, and the sign of y. atan2(0, 0) = 0. libm's `atan2f` costs
+/// several times more and is called for every environment lookup.
+#[inline]
+pub(crate) fn atan2(y: f32, x: f32) -> f32 {
+    const C: [f32; 8] = [
+        0.999_999_34,
+        -0.333_298_6,
+        0.199_465_65,
+        -0.139_086_26,
+        0.096_421_89,
+        -0.055_912_214,
+        0.021_862_881,
+        -0.004_054_546,
+    ];
+    let (ax, ay) = (x.abs(), y.abs());
+    if ax == 0.0 && ay == 0.0 {
+        // libm gives ±0 or ±π here; 0 is as good for a lookup.
+        return 0.0;
+    }
+    let steep = ay > ax;
+    // NaN in either argument makes `a` NaN, and the result.
+    let a = if steep { ax / ay } else { ay / ax };
+    let s = a * a;
+    let mut p = C[7];
+    for &c in C[..7].iter().rev() {
+        // Not `mul_add`: without FMA in the target (baseline x86-64) that is a libm call.
+        p = p * s + c;
+    }
+    let mut r = a * p;
+    if steep {
+        r = std::f32::consts::FRAC_PI_2 - r;
+    }
+    if x < 0.0 {
+        r = PI - r;
+    }
+    r.copysign(y)
+}
+
 /// A linear-RGB image held in memory, row 0 at the top. Every texel is finite and ≥ 0.
+///
+/// Texels are stored as [`Vec3A`] (16-byte aligned) so that the bilinear lerps are single SIMD
+/// operations.
 #[derive(Clone, PartialEq)]
 pub struct EnvImage {
     width: usize,
     height: usize,
-    texels: Vec<Vec3>,
+    /// `width` and `height` as f32, for the lookups.
+    size: Vec2,
+    texels: Vec<Vec3A>,
 }
 
 impl fmt::Debug for EnvImage {
@@ -215,10 +266,10 @@ impl EnvImage {
 
     /// Texel (x, y), row 0 at the top; `None` outside the image.
     pub fn texel(&self, x: usize, y: usize) -> Option<Vec3> {
-        (x < self.width && y < self.height).then(|| self.texels[y * self.width + x])
+        (x < self.width && y < self.height).then(|| self.texels[y * self.width + x].into())
     }
 
-    fn checked(width: usize, height: usize, mut texels: Vec<Vec3>) -> Result<Self, String> {
+    fn checked(width: usize, height: usize, texels: Vec<Vec3>) -> Result<Self, String> {
         if width == 0 || height == 0 {
             return Err(format!("image has no texels ({width}x{height})"));
         }
@@ -233,44 +284,45 @@ impl EnvImage {
             let (x, y) = (i % width, i / width);
             return Err(format!("texel ({x}, {y}) is not finite: {}", texels[i]));
         }
-        for t in &mut texels {
-            *t = t.max(Vec3::ZERO);
-        }
         Ok(EnvImage {
             width,
             height,
-            texels,
+            size: Vec2::new(width as f32, height as f32),
+            texels: texels
+                .into_iter()
+                .map(|t| Vec3A::from(t.max(Vec3::ZERO)))
+                .collect(),
         })
     }
 
-    /// The texel at integer coordinates after wrapping x (if `wrap_x`) or clamping, and
-    /// clamping y.
-    fn fetch(&self, x: i64, y: i64, wrap_x: bool) -> Vec3 {
-        let (w, h) = (self.width as i64, self.height as i64);
-        let x = if wrap_x {
-            x.rem_euclid(w)
-        } else {
-            x.clamp(0, w - 1)
-        };
-        let y = y.clamp(0, h - 1);
-        self.texels[(y * w + x) as usize]
-    }
-
     /// Bilinear interpolation between texel centres at (u, v); wraps in u if `wrap_u`, clamps
-    /// otherwise.
+    /// otherwise, and clamps in v. Expects finite (u, v) in about [0, 1]² (what the mappings
+    /// give); anything else is clamped to the image.
+    #[inline]
     fn bilinear(&self, uv: Vec2, wrap_u: bool) -> Vec3 {
-        let x = uv.x * self.width as f32 - 0.5;
-        let y = uv.y * self.height as f32 - 0.5;
-        let (x0, y0) = (x.floor(), y.floor());
-        let (tx, ty) = (x - x0, y - y0);
-        let (x0, y0) = (x0 as i64, y0 as i64);
-        let top = self
-            .fetch(x0, y0, wrap_u)
-            .lerp(self.fetch(x0 + 1, y0, wrap_u), tx);
-        let bottom = self
-            .fetch(x0, y0 + 1, wrap_u)
-            .lerp(self.fetch(x0 + 1, y0 + 1, wrap_u), tx);
-        top.lerp(bottom, ty)
+        let (w, h) = (self.width, self.height);
+        let p = uv * self.size - 0.5;
+        // floor(p) for p ≥ −1 without libm's floorf (baseline x86-64 has no roundss): shift by
+        // one, truncate, shift back. `as` saturates, so huge or NaN inputs stay in range.
+        let (xi, yi) = ((p.x + 1.0) as i64 - 1, (p.y + 1.0) as i64 - 1);
+        let (tx, ty) = (p.x - xi as f32, p.y - yi as f32);
+        let (x0, x1) = if wrap_u {
+            let x0 = if (0..w as i64).contains(&xi) {
+                xi as usize
+            } else {
+                xi.rem_euclid(w as i64) as usize
+            };
+            (x0, if x0 + 1 == w { 0 } else { x0 + 1 })
+        } else {
+            let clamp = |x: i64| x.clamp(0, w as i64 - 1) as usize;
+            (clamp(xi), clamp(xi + 1))
+        };
+        let clamp_y = |y: i64| y.clamp(0, h as i64 - 1) as usize * w;
+        let (r0, r1) = (clamp_y(yi), clamp_y(yi + 1));
+        let t = &self.texels;
+        let top = t[r0 + x0].lerp(t[r0 + x1], tx);
+        let bottom = t[r1 + x0].lerp(t[r1 + x1], tx);
+        top.lerp(bottom, ty).into()
     }
 }
 
@@ -680,7 +732,7 @@ impl Sampler {
 /// has a positive weight), times the texel's solid angle ∝ (cos θ_top − cos θ_bottom).
 fn latlong_weights(image: &EnvImage) -> Vec<f32> {
     let (w, h) = (image.width as i64, image.height as i64);
-    let lum: Vec<f32> = image.texels.iter().map(|&t| luminance(t)).collect();
+    let lum: Vec<f32> = image.texels.iter().map(|&t| luminance(t.into())).collect();
     let at = |x: i64, y: i64| lum[(y.clamp(0, h - 1) * w + x.rem_euclid(w)) as usize];
     let tent = |f: &dyn Fn(i64) -> f32, i: i64| 0.125 * f(i - 1) + 0.75 * f(i) + 0.125 * f(i + 1);
     let mut weights = Vec::with_capacity(lum.len());
@@ -922,6 +974,29 @@ mod tests {
             (uv(Vec3::new(3.0, 1.0, -2.0)) - uv(Vec3::new(3.0, 1.0, -2.0).normalize())).length()
                 < 1e-6
         );
+    }
+
+    /// The polynomial atan2 against libm's, on a dense grid of angles and the special cases.
+    #[test]
+    fn fast_atan2_is_within_4e7_rad_of_libm() {
+        let mut worst = 0.0f64;
+        for i in 0..=200_000 {
+            let a = -std::f64::consts::PI + i as f64 * (2.0 * std::f64::consts::PI / 200_000.0);
+            for r in [1e-3f64, 1.0, 7.5e3] {
+                let (y, x) = ((a.sin() * r) as f32, (a.cos() * r) as f32);
+                let err = (super::atan2(y, x) as f64 - (y as f64).atan2(x as f64)).abs();
+                // ±π are the same angle.
+                let err = err.min((err - 2.0 * std::f64::consts::PI).abs());
+                worst = worst.max(err);
+            }
+        }
+        assert!(worst < 4e-7, "worst error {worst:e} rad");
+        assert_eq!(super::atan2(0.0, 0.0), 0.0);
+        assert_eq!(super::atan2(0.0, 1.0), 0.0);
+        assert!((super::atan2(1.0, 0.0) - PI / 2.0).abs() < 1e-7);
+        assert!((super::atan2(-1.0, 0.0) + PI / 2.0).abs() < 1e-7);
+        assert!((super::atan2(0.0, -1.0) - PI).abs() < 1e-7);
+        assert!(super::atan2(f32::NAN, 1.0).is_nan());
     }
 
     #[test]

@@ -18,7 +18,7 @@ use crate::scene::{Mode, RenderSettings, Scene};
 use crate::spectrum::{self, LaneBasis, Wavelengths};
 use glam::Vec3;
 
-use path::{Colour, MediaStack, MediaTable, MediumSample, PathTracer};
+use path::{Colour, MediaStack, MediaTable, MediumSample, PathMedia, PathTracer};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -93,14 +93,14 @@ struct TileResult {
 }
 
 /// Per-thread scratch buffers of a tile pass, allocated once per tile pass (never per ray).
-struct Batch {
+struct Batch<'m> {
     rays: Vec<Ray>,
     hits: Vec<Option<Hit>>,
     rngs: Vec<Rng>,
     /// Per camera ray of the batch, the stratum of its hero wavelength: the sample index
     /// permuted per pixel, so that the wavelength is independent of the film stratum.
     wavelength_strata: Vec<u32>,
-    media: Vec<MediumSample>,
+    media: PathMedia<'m>,
 }
 
 /// Renders `scene` with backend `accel`.
@@ -237,7 +237,10 @@ impl<T: Traverse> Context<'_, T> {
             hits: vec![None; n],
             rngs: Vec::with_capacity(n),
             wavelength_strata: Vec::with_capacity(n),
-            media: self.rgb_media.to_vec(),
+            media: match &self.media_table {
+                Some(table) => PathMedia::lazy(table),
+                None => PathMedia::fixed(self.rgb_media),
+            },
         };
         for s in samples {
             // Camera rays of this sample index for the whole tile, traced as one batch.
@@ -273,7 +276,7 @@ impl<T: Traverse> Context<'_, T> {
     }
 
     /// The linear sRGB estimate of camera sample `k` of the batch (sample index `s`).
-    fn sample(&self, batch: &mut Batch, k: usize, counts: &mut RayCounts) -> Vec3 {
+    fn sample(&self, batch: &mut Batch<'_>, k: usize, counts: &mut RayCounts) -> Vec3 {
         let settings = self.settings;
         let ray = batch.rays[k];
         let hit = batch.hits[k];
@@ -283,7 +286,7 @@ impl<T: Traverse> Context<'_, T> {
                 let mut tracer = PathTracer::new(
                     self.scene,
                     self.accel,
-                    &batch.media,
+                    &mut batch.media,
                     Colour::Rgb,
                     settings,
                     self.offset_floor,
@@ -298,16 +301,12 @@ impl<T: Traverse> Context<'_, T> {
                 let stratum = batch.wavelength_strata[k];
                 let u = (stratum as f32 + rng.uniform()) / settings.spp as f32;
                 let wl = Wavelengths::sample_visible(u);
-                if let Some(table) = &self.media_table {
-                    for (id, slot) in batch.media.iter_mut().enumerate() {
-                        *slot = table.sample(id, wl.lambda());
-                    }
-                }
+                batch.media.start_path(wl.lambda());
                 let lanes = LaneBasis::new(&wl);
                 let mut tracer = PathTracer::new(
                     self.scene,
                     self.accel,
-                    &batch.media,
+                    &mut batch.media,
                     Colour::Spectral(&lanes, wl),
                     settings,
                     self.offset_floor,

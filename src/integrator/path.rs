@@ -99,8 +99,14 @@ impl MediaStack {
 pub struct MediumSample {
     /// Complex index n + ik per lane.
     pub eta: [Complex64; 4],
+    /// The real parts n of [`eta`](Self::eta), in f32.
+    pub n: Vec4,
+    /// The imaginary parts k of [`eta`](Self::eta), in f32.
+    pub k: Vec4,
     /// Absorption coefficient σa = 4πk/λ per lane, in 1/scene unit.
     pub sigma_a: Vec4,
+    /// Whether σa > 0 in some lane (Beer–Lambert applies along segments inside).
+    pub absorbing: bool,
     /// Whether the index differs between the lanes (dispersion).
     pub dispersive: bool,
 }
@@ -111,9 +117,16 @@ impl MediumSample {
         let eta = lambdas_nm.map(|l| medium.ior(l as f64));
         let sa = lambdas_nm.map(|l| (medium.sigma_a(l as f64) * unit_m) as f32);
         let dispersive = eta.iter().any(|e| (e.re - eta[0].re).abs() > 1e-12);
+        Self::from_parts(eta, Vec4::from_array(sa), dispersive)
+    }
+
+    fn from_parts(eta: [Complex64; 4], sigma_a: Vec4, dispersive: bool) -> Self {
         MediumSample {
             eta,
-            sigma_a: Vec4::from_array(sa),
+            n: Vec4::from_array(eta.map(|e| e.re as f32)),
+            k: Vec4::from_array(eta.map(|e| e.im as f32)),
+            sigma_a,
+            absorbing: sigma_a.cmpgt(Vec4::ZERO).any(),
             dispersive,
         }
     }
@@ -130,6 +143,9 @@ pub struct MediaTable {
     rows: Vec<Vec<[f64; 3]>>,
     /// Per medium: whether its real index varies with wavelength (dispersion).
     dispersive: Vec<bool>,
+    /// Per medium: whether n, k and σa are the same at every wavelength (air, a constant-index
+    /// glass), so that one evaluation serves every path.
+    constant: Vec<bool>,
 }
 
 /// First wavelength and count of [`MediaTable`]'s samples (1 nm apart).
@@ -155,7 +171,12 @@ impl MediaTable {
             .iter()
             .map(|r| r.iter().any(|v| (v[0] - r[0][0]).abs() > 1e-9))
             .collect();
-        MediaTable { rows, dispersive }
+        let constant = rows.iter().map(|r| r.iter().all(|v| *v == r[0])).collect();
+        MediaTable {
+            rows,
+            dispersive,
+            constant,
+        }
     }
 
     /// Medium `id` at the four lane wavelengths.
@@ -172,11 +193,76 @@ impl MediaTable {
             eta[l] = Complex64::new(a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]));
             sa[l] = (a[2] + f * (b[2] - a[2])) as f32;
         }
-        MediumSample {
-            eta,
-            sigma_a: Vec4::from_array(sa),
-            dispersive: self.dispersive[id],
+        MediumSample::from_parts(eta, Vec4::from_array(sa), self.dispersive[id])
+    }
+}
+
+/// The scene's media at the wavelengths of the path being traced, evaluated when the path first
+/// needs them: a camera ray that misses everything evaluates none, and one that hits a gold
+/// bunny evaluates air and gold only. Owned per tile, reused for every path of it (no
+/// allocation per path).
+#[derive(Debug, Clone)]
+pub struct PathMedia<'a> {
+    samples: Vec<MediumSample>,
+    /// Spectral mode: the table to evaluate from, the path's wavelengths, and per medium the
+    /// path (`epoch`) for which `samples` holds it. RGB mode: `None`, `samples` are final.
+    table: Option<&'a MediaTable>,
+    lambda: [f32; 4],
+    evaluated: Vec<u32>,
+    epoch: u32,
+}
+
+impl<'a> PathMedia<'a> {
+    /// Media fixed for the whole render (RGB mode).
+    pub fn fixed(samples: &[MediumSample]) -> Self {
+        PathMedia {
+            samples: samples.to_vec(),
+            table: None,
+            lambda: [0.0; 4],
+            evaluated: Vec::new(),
+            epoch: 0,
         }
+    }
+
+    /// Media evaluated from `table` per path (spectral mode); the wavelength-independent ones
+    /// are evaluated here, once.
+    pub fn lazy(table: &'a MediaTable) -> Self {
+        let n = table.rows.len();
+        let samples = (0..n)
+            .map(|id| table.sample(id, [crate::spectrum::LAMBDA_MIN; 4]))
+            .collect();
+        PathMedia {
+            samples,
+            table: Some(table),
+            lambda: [0.0; 4],
+            evaluated: vec![u32::MAX; n],
+            epoch: 0,
+        }
+    }
+
+    /// Starts a path at wavelengths `lambda`: earlier evaluations become stale.
+    #[inline]
+    pub fn start_path(&mut self, lambda: [f32; 4]) {
+        self.lambda = lambda;
+        self.epoch = self.epoch.wrapping_add(1);
+        if self.epoch == u32::MAX {
+            // Never confuse a stale entry with the current path after wrapping around.
+            self.evaluated.fill(u32::MAX);
+            self.epoch = 0;
+        }
+    }
+
+    /// Medium `id` at the current path's wavelengths.
+    #[inline]
+    pub fn get(&mut self, id: u16) -> &MediumSample {
+        let id = id as usize;
+        if let Some(table) = self.table {
+            if !table.constant[id] && self.evaluated[id] != self.epoch {
+                self.samples[id] = table.sample(id, self.lambda);
+                self.evaluated[id] = self.epoch;
+            }
+        }
+        &self.samples[id]
     }
 }
 
@@ -191,10 +277,10 @@ pub enum Colour<'a> {
 }
 
 /// Everything one path needs, borrowed for the duration of one pixel sample.
-pub struct PathTracer<'a, T: Traverse> {
+pub struct PathTracer<'a, 'm, T: Traverse> {
     scene: &'a Scene,
     accel: &'a T,
-    media: &'a [MediumSample],
+    media: &'a mut PathMedia<'m>,
     colour: Colour<'a>,
     /// Lanes that carry radiance: RGB (1, 1, 1, 0); spectral (1, 1, 1, 1), or (1, 0, 0, 0)
     /// once a dispersive refraction has terminated the secondary wavelengths.
@@ -260,13 +346,13 @@ pub fn cosine_hemisphere(n: Vec3, u1: f32, u2: f32) -> Vec3 {
     (x * t + y * b + z * n).normalize()
 }
 
-impl<'a, T: Traverse> PathTracer<'a, T> {
+impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
     /// A tracer for one pixel sample.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         scene: &'a Scene,
         accel: &'a T,
-        media: &'a [MediumSample],
+        media: &'a mut PathMedia<'m>,
         colour: Colour<'a>,
         settings: &RenderSettings,
         offset_floor: f32,
@@ -354,8 +440,8 @@ impl<'a, T: Traverse> PathTracer<'a, T> {
         let mut total = Vec4::ZERO;
         let mut beta = Vec4::ONE;
         loop {
-            let medium = &self.media[stack.current() as usize];
-            let absorbing = medium.sigma_a.cmpgt(Vec4::ZERO).any();
+            let medium = *self.media.get(stack.current());
+            let absorbing = medium.absorbing;
             let Some(h) = hit else {
                 // Escaping to the environment: through an absorbing medium nothing arrives.
                 if !absorbing {
@@ -495,12 +581,17 @@ impl<'a, T: Traverse> PathTracer<'a, T> {
     /// A metal: Fresnel reflectance of the complex index R(λ), reflection only.
     fn metal(&mut self, ray: &Ray, sh: &SurfaceHit, depth: u32, stack: MediaStack) -> Event {
         let material = &self.scene.materials[sh.material as usize];
-        let n_i = self.media[stack.current() as usize];
-        let n_t = self.media[material.inside as usize];
-        let cos_i = sh.ns.dot(ray.dir).abs().min(1.0) as f64;
-        let r = Vec4::from_array(std::array::from_fn(|l| {
-            optics::fresnel_complex(cos_i, n_i.eta[l], n_t.eta[l]).r as f32
-        }));
+        let n_i = *self.media.get(stack.current());
+        let n_t = *self.media.get(material.inside);
+        let cos_i = sh.ns.dot(ray.dir).abs().min(1.0);
+        let r = if n_i.k == Vec4::ZERO {
+            // Seen from a non-absorbing medium (air): the real closed form, all lanes at once.
+            optics::fresnel_conductor(cos_i, n_t.n / n_i.n, n_t.k / n_i.n)
+        } else {
+            Vec4::from_array(std::array::from_fn(|l| {
+                optics::fresnel_complex(cos_i as f64, n_i.eta[l], n_t.eta[l]).r as f32
+            }))
+        };
         let dir = reflect_off(-ray.dir, sh);
         let mut w = r * self.albedo(material.ks) * self.active;
         if depth >= self.split {
@@ -526,7 +617,7 @@ impl<'a, T: Traverse> PathTracer<'a, T> {
         } else {
             stack.left(material.outside)
         };
-        let (mi, mt) = (self.media[from as usize], self.media[to as usize]);
+        let (mi, mt) = (*self.media.get(from), *self.media.get(to));
         // Dispersion in spectral mode: the refracted direction depends on the wavelength, so
         // only the hero wavelength can follow it (pbrt-v4's "terminate secondary").
         if (mi.dispersive || mt.dispersive) && self.active.y != 0.0 {

@@ -1,5 +1,6 @@
 //! Exact Fresnel reflectance (no Schlick) for real and complex indices, in f64.
 
+use glam::Vec4;
 use num_complex::Complex64;
 
 /// Fresnel power reflectances of one interface for the two linear polarisations and for
@@ -164,6 +165,50 @@ fn reflectance_complex(a: Complex64, b: Complex64) -> f64 {
     (a - b).norm_sqr() / den
 }
 
+/// Unpolarised Fresnel reflectance of a conductor seen from a **non-absorbing** medium, four
+/// lanes at once in f32 — the closed form of [`fresnel_complex`] for that case (Born & Wolf;
+/// pbrt-v3's `FrConductor`), with only real square roots. With the relative index
+/// η + iκ = (n_t + i k_t) / n_i and s² = sin² θ_i = 1 − cos² θ_i:
+///
+/// * **a² + b² = √((η² − κ² − s²)² + 4η²κ²)**, **a = √((a² + b² + η² − κ² − s²) / 2)**
+///   (n_t cos θ_t / n_i = a + ib);
+/// * **R⊥ = (a² + b² − 2a cos θ_i + cos² θ_i) / (a² + b² + 2a cos θ_i + cos² θ_i)**;
+/// * **R∥ = R⊥ · (cos² θ_i (a² + b²) − 2a cos θ_i s² + s⁴) / (cos² θ_i (a² + b²) + 2a cos θ_i s² + s⁴)**;
+/// * R = (R⊥ + R∥) / 2.
+///
+/// The path tracer uses it for metals in air (every lane's index at once); `fresnel_complex`
+/// stays the general case (absorbing incident media) and its test reference. `cos_i` is
+/// clamped to [0, 1]; a lane with a + b = 0 (grazing incidence on a lossless medium) gives 1.
+#[inline]
+pub fn fresnel_conductor(cos_i: f32, eta: Vec4, kappa: Vec4) -> Vec4 {
+    let c = cos_i.abs().min(1.0);
+    let (c2, s2) = (c * c, 1.0 - c * c);
+    let (eta2, kappa2) = (eta * eta, kappa * kappa);
+    let t0 = eta2 - kappa2 - Vec4::splat(s2);
+    let a2b2 = sqrt4(t0 * t0 + 4.0 * eta2 * kappa2);
+    let a = sqrt4(((a2b2 + t0) * 0.5).max(Vec4::ZERO));
+    let t1 = a2b2 + Vec4::splat(c2);
+    let t2 = 2.0 * c * a;
+    let rs = ratio_or_one(t1 - t2, t1 + t2);
+    let t3 = c2 * a2b2 + Vec4::splat(s2 * s2);
+    let t4 = t2 * s2;
+    let rp = rs * ratio_or_one(t3 - t4, t3 + t4);
+    // Rounding can leave R a few ulps below 0 where n_t = n_i.
+    (0.5 * (rs + rp)).clamp(Vec4::ZERO, Vec4::ONE)
+}
+
+/// Lane-wise square root.
+#[inline]
+fn sqrt4(v: Vec4) -> Vec4 {
+    Vec4::from_array(v.to_array().map(f32::sqrt))
+}
+
+/// Lane-wise num / den, 1 where den is 0.
+#[inline]
+fn ratio_or_one(num: Vec4, den: Vec4) -> Vec4 {
+    Vec4::select(den.cmpeq(Vec4::ZERO), Vec4::ONE, num / den)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -266,6 +311,14 @@ mod tests {
             for (theta, rs, rp, r) in table {
                 let got = fresnel_complex(cos_deg(theta), AIR, eta);
                 assert_fresnel(got, rs, rp, r, &format!("{name} {theta}°"));
+                // The f32 closed form, every lane.
+                let fast = fresnel_conductor(
+                    cos_deg(theta) as f32,
+                    Vec4::splat(eta.re as f32),
+                    Vec4::splat(eta.im as f32),
+                );
+                let worst = (fast - Vec4::splat(r as f32)).abs().max_element();
+                assert!(worst < 2e-6, "{name} {theta}°: conductor {fast} vs {r}");
             }
         }
     }
@@ -475,6 +528,22 @@ mod tests {
             let f = fresnel_complex(cos_i, c(n_i, 0.0), eta);
             prop_assert!((0.0..=1.0).contains(&f.r));
             prop_assert!((f.r + f.t() - 1.0).abs() < 1e-15);
+        }
+
+        /// The f32 closed form equals the exact complex formula for a non-absorbing incident
+        /// medium, lossless media (κ = 0, with total internal reflection) included.
+        #[test]
+        fn prop_conductor_closed_form_equals_complex(
+            cos_i in 0.0f64..=1.0, n_i in 1.0f64..2.0, n in 0.01f64..4.0, k in 0.0f64..8.0,
+            lossless in proptest::bool::weighted(0.1),
+        ) {
+            let k = if lossless { 0.0 } else { k };
+            let want = fresnel_complex(cos_i, c(n_i, 0.0), c(n, k)).r;
+            let lanes = Vec4::new((n / n_i) as f32, 1.0, 2.5, 0.3);
+            let kappa = Vec4::new((k / n_i) as f32, 0.0, 3.0, 5.0);
+            let got = fresnel_conductor(cos_i as f32, lanes, kappa);
+            prop_assert!((got.x as f64 - want).abs() < 1e-5, "{} vs {}", got.x, want);
+            prop_assert!(got.cmpge(Vec4::ZERO).all() && got.cmple(Vec4::splat(1.0 + 1e-6)).all());
         }
 
         #[test]
