@@ -170,12 +170,15 @@ pub(crate) fn atan2(y: f32, x: f32) -> f32 {
     let steep = ay > ax;
     // NaN in either argument makes `a` NaN, and the result.
     let a = if steep { ax / ay } else { ay / ax };
+    // Estrin's scheme (a shorter dependency chain than Horner's); not `mul_add`, which is a
+    // libm call without FMA in the target (baseline x86-64).
     let s = a * a;
-    let mut p = C[7];
-    for &c in C[..7].iter().rev() {
-        // Not `mul_add`: without FMA in the target (baseline x86-64) that is a libm call.
-        p = p * s + c;
-    }
+    let (s2, s4) = (s * s, s * s * s * s);
+    let p01 = C[0] + C[1] * s;
+    let p23 = C[2] + C[3] * s;
+    let p45 = C[4] + C[5] * s;
+    let p67 = C[6] + C[7] * s;
+    let p = (p01 + p23 * s2) + (p45 + p67 * s2) * s4;
     let mut r = a * p;
     if steep {
         r = std::f32::consts::FRAC_PI_2 - r;

@@ -98,6 +98,73 @@ where
     }
 }
 
+/// Sums for the mean and variance of a short run of samples without a division per sample (the
+/// render loop's per-tile accumulator): the sums of `x − K` and `(x − K)²`, shifted by the
+/// first sample `K` so that they do not cancel catastrophically ("shifted data" algorithm);
+/// [`stats`](Self::stats) turns them into [`RunningStats`] (mean = K + Σ/n,
+/// m2 = Σ² − (Σ)²/n), which merge across tiles and passes.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ShiftedSums<T> {
+    pub n: u32,
+    shift: T,
+    sum: T,
+    sum_sq: T,
+}
+
+impl<T> ShiftedSums<T>
+where
+    T: Copy
+        + Default
+        + ClampNegative
+        + std::ops::Add<Output = T>
+        + std::ops::Sub<Output = T>
+        + std::ops::Mul<Output = T>
+        + std::ops::Div<f64, Output = T>
+        + std::ops::AddAssign,
+{
+    #[inline]
+    pub fn add(&mut self, x: T) {
+        if self.n == 0 {
+            self.shift = x;
+        }
+        self.n += 1;
+        let d = x - self.shift;
+        self.sum += d;
+        self.sum_sq += d * d;
+    }
+
+    /// The run as mean and sum of squared deviations.
+    pub fn stats(&self) -> RunningStats<T> {
+        if self.n == 0 {
+            return RunningStats::default();
+        }
+        let n = self.n as f64;
+        RunningStats {
+            n: self.n,
+            mean: self.shift + self.sum / n,
+            // Rounding may leave a tiny negative value where all samples are equal.
+            m2: (self.sum_sq - self.sum * self.sum / n).clamp_negative(),
+        }
+    }
+}
+
+/// Negative components to zero.
+pub trait ClampNegative {
+    fn clamp_negative(self) -> Self;
+}
+
+impl ClampNegative for f64 {
+    fn clamp_negative(self) -> Self {
+        self.max(0.0)
+    }
+}
+
+impl ClampNegative for glam::DVec3 {
+    fn clamp_negative(self) -> Self {
+        self.max(glam::DVec3::ZERO)
+    }
+}
+
 impl Film {
     pub fn new(width: u32, height: u32) -> Self {
         let n = width as usize * height as usize;
@@ -447,10 +514,27 @@ mod tests {
             .sum::<glam::DVec3>()
             / (n - 1.0)
             / n;
-        for w in [all, a] {
+        // Shifted sums per run of 8 (the render's passes), merged: the same statistics.
+        let mut runs = Welford3::default();
+        for chunk in xs.chunks(8) {
+            let mut sums = ShiftedSums::default();
+            for x in chunk {
+                sums.add(*x);
+            }
+            runs.merge(&sums.stats());
+        }
+        for w in [all, a, runs] {
             assert_eq!(w.n, 50);
             assert!((w.variance_of_mean() - var).abs().max_element() < 1e-12);
         }
+        // Large equal samples: exactly zero variance, no cancellation.
+        let mut same = ShiftedSums::default();
+        for _ in 0..8 {
+            same.add(1e6 + 0.1);
+        }
+        assert_eq!(same.stats().m2, 0.0);
+        assert_eq!(same.stats().mean, 1e6 + 0.1);
+        assert_eq!(ShiftedSums::<f64>::default().stats(), Welford::default());
     }
 
     #[test]

@@ -12,13 +12,14 @@
 pub mod path;
 
 use crate::accel::{Hit, Ray, Traverse};
-use crate::film::{Film, Welford, Welford3};
+use crate::film::{Film, ShiftedSums};
 use crate::rng::Rng;
 use crate::scene::{Mode, RenderSettings, Scene};
 use crate::spectrum::{self, LaneBasis, Wavelengths};
-use glam::Vec3;
+use glam::DVec3;
+use glam::{Vec3, Vec4};
 
-use path::{Colour, MediaStack, MediaTable, MediumSample, PathMedia, PathTracer};
+use path::{Colour, Escape, MediaStack, MediaTable, MediumSample, PathMedia, PathTracer};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -87,8 +88,8 @@ struct TileResult {
     w: u32,
     h: u32,
     sum: Vec<Vec3>,
-    luminance: Vec<Welford>,
-    channels: Vec<Welford3>,
+    luminance: Vec<ShiftedSums<f64>>,
+    channels: Vec<ShiftedSums<DVec3>>,
     rays: RayCounts,
 }
 
@@ -101,6 +102,13 @@ struct Batch<'m> {
     /// permuted per pixel, so that the wavelength is independent of the film stratum.
     wavelength_strata: Vec<u32>,
     media: PathMedia<'m>,
+    /// Per path of the batch: its radiance so far (lanes), and in spectral mode its
+    /// wavelengths and lane basis.
+    radiance: Vec<Vec4>,
+    wavelengths: Vec<Wavelengths>,
+    lanes: Vec<LaneBasis>,
+    /// The batch's rays that escaped to the environment, looked up together at its end.
+    escapes: Vec<Escape>,
 }
 
 /// Renders `scene` with backend `accel`.
@@ -116,6 +124,11 @@ pub fn render<T: Traverse>(
     settings: &RenderSettings,
     control: &RenderControl<'_>,
 ) -> RenderOutput {
+    if settings.mode == Mode::Spectral {
+        // One-time set-up outside the render clock, like the scene's loading.
+        LaneBasis::prepare();
+        Wavelengths::prepare();
+    }
     let start = Instant::now();
     let (w, h) = (settings.width, settings.height);
     let tiles: Vec<(u32, u32)> = (0..h.div_ceil(TILE))
@@ -171,8 +184,8 @@ pub fn render<T: Traverse>(
                     let p = ((t.y0 + j) * w + t.x0 + i) as usize;
                     film.sum[p] += t.sum[k];
                     film.count[p] += t.luminance[k].n;
-                    film.luminance[p].merge(&t.luminance[k]);
-                    film.channels[p].merge(&t.channels[k]);
+                    film.luminance[p].merge(&t.luminance[k].stats());
+                    film.channels[p].merge(&t.channels[k].stats());
                 }
             }
         }
@@ -228,8 +241,8 @@ impl<T: Traverse> Context<'_, T> {
             w: tw,
             h: th,
             sum: vec![Vec3::ZERO; n],
-            luminance: vec![Welford::default(); n],
-            channels: vec![Welford3::default(); n],
+            luminance: vec![ShiftedSums::default(); n],
+            channels: vec![ShiftedSums::default(); n],
             rays: RayCounts::default(),
         };
         let mut batch = Batch {
@@ -241,6 +254,10 @@ impl<T: Traverse> Context<'_, T> {
                 Some(table) => PathMedia::lazy(table),
                 None => PathMedia::fixed(self.rgb_media),
             },
+            radiance: vec![Vec4::ZERO; n],
+            wavelengths: Vec::with_capacity(n),
+            lanes: Vec::with_capacity(n),
+            escapes: Vec::with_capacity(2 * n),
         };
         for s in samples {
             // Camera rays of this sample index for the whole tile, traced as one batch.
@@ -261,8 +278,29 @@ impl<T: Traverse> Context<'_, T> {
             }
             self.accel.intersect_many(&batch.rays, &mut batch.hits);
             tile.rays.camera += n as u64;
+            batch.escapes.clear();
+            batch.wavelengths.clear();
+            batch.lanes.clear();
             for k in 0..n {
-                let rgb = self.sample(&mut batch, k, &mut tile.rays);
+                batch.radiance[k] = self.sample(&mut batch, k, &mut tile.rays);
+            }
+            let env = &self.scene.environment;
+            for e in &batch.escapes {
+                let rgb = env.radiance(e.dir);
+                let l = match settings.mode {
+                    Mode::Rgb => Vec4::from((rgb, 0.0)),
+                    Mode::Spectral => batch.lanes[e.path as usize].illuminant(rgb),
+                };
+                batch.radiance[e.path as usize] += e.weight * l;
+            }
+            for k in 0..n {
+                let l = batch.radiance[k];
+                let rgb = match settings.mode {
+                    Mode::Rgb => l.truncate(),
+                    Mode::Spectral => spectrum::xyz_to_linear_srgb(
+                        batch.lanes[k].to_xyz(l, &batch.wavelengths[k]),
+                    ),
+                };
                 if rgb.is_finite() {
                     tile.sum[k] += rgb;
                     tile.luminance[k].add(LUMINANCE.dot(rgb) as f64);
@@ -275,8 +313,10 @@ impl<T: Traverse> Context<'_, T> {
         tile
     }
 
-    /// The linear sRGB estimate of camera sample `k` of the batch (sample index `s`).
-    fn sample(&self, batch: &mut Batch<'_>, k: usize, counts: &mut RayCounts) -> Vec3 {
+    /// The radiance (lanes) of camera sample `k` of the batch, but for what its escaping rays
+    /// bring from the environment (recorded in `batch.escapes`). In spectral mode it also
+    /// records the path's wavelengths and lane basis (`batch.wavelengths[k]`, `batch.lanes[k]`).
+    fn sample(&self, batch: &mut Batch<'_>, k: usize, counts: &mut RayCounts) -> Vec4 {
         let settings = self.settings;
         let ray = batch.rays[k];
         let hit = batch.hits[k];
@@ -292,8 +332,10 @@ impl<T: Traverse> Context<'_, T> {
                     self.offset_floor,
                     counts,
                     rng,
+                    &mut batch.escapes,
+                    k as u32,
                 );
-                tracer.li_hit(ray, hit, 0, MediaStack::default()).truncate()
+                tracer.li_hit(ray, hit, 0, MediaStack::default(), Vec4::ONE)
             }
             Mode::Spectral => {
                 // Hero wavelength stratified over the pixel's samples, in a per-pixel random
@@ -312,10 +354,13 @@ impl<T: Traverse> Context<'_, T> {
                     self.offset_floor,
                     counts,
                     rng,
+                    &mut batch.escapes,
+                    k as u32,
                 );
-                let l = tracer.li_hit(ray, hit, 0, MediaStack::default());
-                let wl = tracer.wavelengths().unwrap_or(wl);
-                spectrum::xyz_to_linear_srgb(spectrum::to_xyz(l, &wl))
+                let l = tracer.li_hit(ray, hit, 0, MediaStack::default(), Vec4::ONE);
+                batch.wavelengths.push(tracer.wavelengths().unwrap_or(wl));
+                batch.lanes.push(lanes);
+                l
             }
         }
     }

@@ -292,6 +292,20 @@ pub struct PathTracer<'a, 'm, T: Traverse> {
     offset_floor: f32,
     counts: &'a mut RayCounts,
     rng: &'a mut Rng,
+    /// Where rays escaping to the environment are recorded, and this path's index there.
+    escapes: &'a mut Vec<Escape>,
+    path: u32,
+}
+
+/// A ray of path `path` that escaped to the environment with throughput `weight` (the active
+/// lanes only): its radiance is `weight × environment(dir)`, looked up later for a whole batch
+/// of paths at once ([`PathTracer::li_hit`] does not) — independent lookups, whose cache misses
+/// the processor overlaps instead of waiting for each in turn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Escape {
+    pub path: u32,
+    pub weight: Vec4,
+    pub dir: Vec3,
 }
 
 /// The kind of a traced ray, for the statistics.
@@ -334,6 +348,16 @@ fn reflect_off(wo: Vec3, sh: &SurfaceHit) -> Vec3 {
     }
 }
 
+/// `f` of each lane, or `f(0)` in every lane when the lanes are known to be `same`.
+#[inline]
+fn per_lane(same: bool, f: impl Fn(usize) -> f32) -> Vec4 {
+    if same {
+        Vec4::splat(f(0))
+    } else {
+        Vec4::from_array(std::array::from_fn(f))
+    }
+}
+
 /// Cosine-weighted direction on the hemisphere around `n` (Malley's method: a uniform disk
 /// sample lifted to the hemisphere); pdf = cos θ / π.
 #[inline]
@@ -358,6 +382,8 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         offset_floor: f32,
         counts: &'a mut RayCounts,
         rng: &'a mut Rng,
+        escapes: &'a mut Vec<Escape>,
+        path: u32,
     ) -> Self {
         let active = match colour {
             Colour::Rgb => Vec4::new(1.0, 1.0, 1.0, 0.0),
@@ -375,6 +401,8 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
             offset_floor,
             counts,
             rng,
+            escapes,
+            path,
         }
     }
 
@@ -411,10 +439,10 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
     }
 
     /// Radiance arriving along a continuation ray (traced here).
-    fn li(&mut self, ray: Ray, depth: u32, stack: MediaStack, kind: RayKind) -> Vec4 {
+    fn li(&mut self, ray: Ray, depth: u32, stack: MediaStack, kind: RayKind, prefix: Vec4) -> Vec4 {
         self.count(kind);
         let hit = self.accel.intersect(&ray);
-        self.li_hit(ray, hit, depth, stack)
+        self.li_hit(ray, hit, depth, stack, prefix)
     }
 
     #[inline]
@@ -426,7 +454,9 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
     }
 
     /// Radiance arriving along `ray` whose closest hit is `hit` (lanes), for a path of
-    /// `depth` bounces inside the media `stack`.
+    /// `depth` bounces inside the media `stack` — all but the environment's share, which goes
+    /// to the escapes list (see [`Escape`]) weighted by the full throughput from the camera:
+    /// `prefix` (the throughput up to `ray`; ONE for a camera ray) times the path's own.
     ///
     /// A path that continues in one direction is followed in a loop (any `max_depth` is
     /// safe); only splitting recurses, at most `split` levels deep.
@@ -436,6 +466,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         mut hit: Option<Hit>,
         mut depth: u32,
         mut stack: MediaStack,
+        prefix: Vec4,
     ) -> Vec4 {
         let mut total = Vec4::ZERO;
         let mut beta = Vec4::ONE;
@@ -445,7 +476,11 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
             let Some(h) = hit else {
                 // Escaping to the environment: through an absorbing medium nothing arrives.
                 if !absorbing {
-                    total += beta * self.environment(ray.dir);
+                    self.escapes.push(Escape {
+                        path: self.path,
+                        weight: prefix * beta * self.active,
+                        dir: ray.dir,
+                    });
                 }
                 return total;
             };
@@ -490,7 +525,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
                 }
                 Surface::Metal => self.metal(&ray, &sh, depth, stack),
                 Surface::Dielectric | Surface::AbsorbingDielectric => {
-                    self.dielectric(&ray, &sh, depth, stack)
+                    self.dielectric(&ray, &sh, depth, stack, prefix * beta)
                 }
             };
             total += beta * event.radiance;
@@ -507,10 +542,6 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
             stack = next.stack;
             depth += 1;
         }
-    }
-
-    fn environment(&self, dir: Vec3) -> Vec4 {
-        self.illuminant(self.scene.environment.radiance(dir)) * self.active
     }
 
     /// Follows a single direction with reflectance `albedo`: weighted by it before the split
@@ -608,7 +639,16 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
 
     /// A dielectric interface: Fresnel reflection and refraction between the media on its
     /// two sides, radiance scaled by (n_i/n_t)² on refraction.
-    fn dielectric(&mut self, ray: &Ray, sh: &SurfaceHit, depth: u32, stack: MediaStack) -> Event {
+    /// `prefix` is the throughput from the camera to this vertex (for the escapes of split
+    /// branches).
+    fn dielectric(
+        &mut self,
+        ray: &Ray,
+        sh: &SurfaceHit,
+        depth: u32,
+        stack: MediaStack,
+        prefix: Vec4,
+    ) -> Event {
         let material = &self.scene.materials[sh.material as usize];
         let entering = ray.dir.dot(sh.ng) < 0.0;
         let from = stack.current();
@@ -650,27 +690,31 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         let n = if consistent(ns) { ns } else { ng };
         let cos_i = wo.dot(n).clamp(0.0, 1.0) as f64;
         let refracted = optics::refract(wo, n, eta);
+        // Without dispersion every lane has the same indices: evaluate once.
+        let same = !(mi.dispersive || mt.dispersive);
         let r = match refracted {
             None => Vec4::ONE,
-            Some(_) => Vec4::from_array(std::array::from_fn(|l| {
+            Some(_) => per_lane(same, |l| {
                 optics::fresnel_dielectric(cos_i, mi.eta[l].re, mt.eta[l].re).r as f32
-            })),
+            }),
         } * self.active;
         let t = (Vec4::ONE - r) * self.active;
-        let scale = Vec4::from_array(std::array::from_fn(|l| {
+        let scale = per_lane(same, |l| {
             optics::radiance_scale_on_transmission(mi.eta[l].re, mt.eta[l].re) as f32
-        }));
+        });
         let reflected = spawn(sh.p, sh.ng, optics::reflect(wo, n), self.offset_floor);
         if depth < self.split {
             // Splitting: L = R·L_r + (n_i/n_t)²·T·L_t, both branches traced.
             let mut l = Vec4::ZERO;
             if r.max_element() > 0.0 {
-                l += r * self.li(reflected, depth + 1, stack, RayKind::Reflection);
+                let (kind, w) = (RayKind::Reflection, r);
+                l += w * self.li(reflected, depth + 1, stack, kind, prefix * w);
             }
             if let Some(dir) = refracted {
                 if t.max_element() > 0.0 {
                     let tr = spawn(sh.p, sh.ng, dir, self.offset_floor);
-                    l += t * scale * self.li(tr, depth + 1, next_stack, RayKind::Refraction);
+                    let (kind, w) = (RayKind::Refraction, t * scale);
+                    l += w * self.li(tr, depth + 1, next_stack, kind, prefix * w);
                 }
             }
             return Event {

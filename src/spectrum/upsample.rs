@@ -47,7 +47,7 @@ use super::cie::{cmf_samples, d65_at, d65_inverse_luminance, LAMBDA_MIN};
 use super::color::xyz_to_srgb_f64;
 use super::qp::solve_box_qp;
 use super::wavelengths::{Wavelengths, N_LANES};
-use glam::{Vec3, Vec4};
+use glam::{Mat4, Vec3, Vec4};
 use std::sync::LazyLock;
 
 /// Number of nodes of the basis spectra.
@@ -259,10 +259,11 @@ fn split_illuminant(rgb: Vec3) -> (f32, Vec3) {
     }
 }
 
-/// The basis spectra and the unit-luminance D65 evaluated at one path's four wavelengths: the
-/// fast path for converting many RGB values (texels) at fixed wavelengths.
+/// The basis spectra, the unit-luminance D65 and the CIE colour-matching functions evaluated
+/// at one path's four wavelengths: the fast path for converting many RGB values (texels) at
+/// fixed wavelengths, and for the path's final XYZ.
 ///
-/// Build it once per camera path ([`LaneBasis::new`], 28 node lookups); then
+/// Build it once per camera path ([`LaneBasis::new`]: four lookups in a 1 nm table); then
 /// [`albedo`](Self::albedo) and [`illuminant`](Self::illuminant) cost a few comparisons and
 /// three 4-wide multiply-adds each. Rebuild it if the wavelengths change (they do not when
 /// [`Wavelengths::terminate_secondary`] only changes pdfs).
@@ -270,25 +271,84 @@ fn split_illuminant(rgb: Vec3) -> (f32, Vec3) {
 pub struct LaneBasis {
     basis: [Vec4; 6],
     d65: Vec4,
+    /// (x̄, ȳ, z̄) per lane.
+    cmf: [Vec3; N_LANES],
 }
 
+/// Every per-wavelength quantity [`LaneBasis`] needs, tabulated every nanometre over
+/// 360–830 nm: `[c, m, y, r]`, `[g, b, D65/N, 0]`, `[x̄, ȳ, z̄, 0]`. The basis spectra are
+/// piecewise linear on 10 nm nodes, D65 on 5 nm and the CMFs on 1 nm samples, all on this grid,
+/// so linear interpolation in the table reproduces each exactly (up to f32 rounding).
+static LANE_TABLE: LazyLock<Vec<[Vec4; 3]>> = LazyLock::new(|| {
+    let nodes = &BASIS.nodes;
+    let inv_n = d65_inverse_luminance();
+    (0..LANE_TABLE_LEN)
+        .map(|i| {
+            let l = LAMBDA_MIN + i as f32;
+            let (j, f) = node_weights(l);
+            let b: [f32; 6] =
+                std::array::from_fn(|k| (1.0 - f) * nodes[k][j] + f * nodes[k][j + 1]);
+            let c = super::cie::cmf(l);
+            [
+                Vec4::new(b[0], b[1], b[2], b[3]),
+                Vec4::new(b[4], b[5], super::cie::d65(l) * inv_n, 0.0),
+                Vec4::new(c.x, c.y, c.z, 0.0),
+            ]
+        })
+        .collect()
+});
+
+/// Rows of [`LANE_TABLE`]: 360..=830 nm.
+const LANE_TABLE_LEN: usize = 471;
+
 impl LaneBasis {
+    /// Fits the basis and fills the lookup table now (≈ 10 ms, once per process) rather than in
+    /// the first path that needs them.
+    pub fn prepare() {
+        LazyLock::force(&LANE_TABLE);
+    }
+
     pub fn new(wl: &Wavelengths) -> Self {
-        let nodes = &BASIS.nodes;
-        let mut basis = [[0.0f32; N_LANES]; 6];
-        let mut d65 = [0.0f32; N_LANES];
-        let inv_n = d65_inverse_luminance();
-        for (lane, &l) in wl.lambda().iter().enumerate() {
-            let (i, f) = node_weights(l);
-            for k in 0..6 {
-                basis[k][lane] = (1.0 - f) * nodes[k][i] + f * nodes[k][i + 1];
-            }
-            d65[lane] = super::cie::d65(l) * inv_n;
+        let table = &*LANE_TABLE;
+        let mut rows = [[Vec4::ZERO; 3]; N_LANES];
+        for (row, &l) in rows.iter_mut().zip(wl.lambda().iter()) {
+            // `max` then `min` maps NaN to λ_min.
+            let x = (l - LAMBDA_MIN).max(0.0).min((LANE_TABLE_LEN - 1) as f32);
+            let i = (x as usize).min(LANE_TABLE_LEN - 2);
+            let f = x - i as f32;
+            let (a, b) = (&table[i], &table[i + 1]);
+            *row = std::array::from_fn(|k| a[k].lerp(b[k], f));
         }
+        // Rows are per lane; the basis is wanted per spectrum across the lanes: transpose.
+        let cmyr = Mat4::from_cols(rows[0][0], rows[1][0], rows[2][0], rows[3][0]).transpose();
+        let gbd = Mat4::from_cols(rows[0][1], rows[1][1], rows[2][1], rows[3][1]).transpose();
         LaneBasis {
-            basis: basis.map(Vec4::from_array),
-            d65: Vec4::from_array(d65),
+            basis: [
+                cmyr.x_axis,
+                cmyr.y_axis,
+                cmyr.z_axis,
+                cmyr.w_axis,
+                gbd.x_axis,
+                gbd.y_axis,
+            ],
+            d65: gbd.z_axis,
+            cmf: rows.map(|r| r[2].truncate()),
         }
+    }
+
+    /// The path's XYZ from its lane radiances — [`to_xyz`](super::to_xyz) with the CMFs
+    /// looked up already: `Σ_l L_l·cmf(λ_l)/pdf_l / (4·∫ȳ)`, lanes with pdf 0 skipped.
+    #[inline]
+    pub fn to_xyz(&self, radiance: Vec4, wl: &Wavelengths) -> Vec3 {
+        let pdf = wl.pdf();
+        let l = radiance.to_array();
+        let mut xyz = Vec3::ZERO;
+        for i in 0..N_LANES {
+            if pdf[i] > 0.0 {
+                xyz += self.cmf[i] * (l[i] / pdf[i]);
+            }
+        }
+        xyz * (1.0 / (N_LANES as f32 * super::cie::CIE_Y_INTEGRAL))
     }
 
     /// Reflectance-type RGB at the lanes, equal to [`RgbAlbedoSpectrum::eval4`].
@@ -426,6 +486,28 @@ mod tests {
             assert!((lb.albedo(rgb) - a).abs().max_element() < 1e-6);
             let e = RgbIlluminantSpectrum::new(hdr).eval4(&wl);
             assert!((lb.illuminant(hdr) - e).abs().max_element() < 1e-5 * (1.0 + e.max_element()));
+            // The tabulated CMFs give the same XYZ as the CIE tables, terminated lanes too.
+            let mut wl = Wavelengths::sample_visible(rng.uniform());
+            let lb = LaneBasis::new(&wl);
+            let l = Vec4::new(rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform()) * 3.0;
+            for _ in 0..2 {
+                let (fast, reference) = (lb.to_xyz(l, &wl), to_xyz(l, &wl));
+                assert!((fast - reference).abs().max_element() < 1e-5 * reference.max_element());
+                wl.terminate_secondary();
+            }
+        }
+        // At and between the tables' own samples, every entry matches its source.
+        for l in [360.0f32, 360.5, 401.25, 555.0, 587.6, 829.9, 830.0] {
+            let lb = LaneBasis::new(&Wavelengths::sample((l - 360.0) / 470.0));
+            let d = super::super::cie::d65(l) * d65_inverse_luminance();
+            assert!((lb.d65.x - d).abs() < 1e-6 * d.max(1.0), "D65 at {l}");
+            let c = super::super::cie::cmf(l);
+            assert!((lb.cmf[0] - c).abs().max_element() < 1e-6, "CMF at {l}");
+            let (i, f) = node_weights(l);
+            for k in 0..6 {
+                let want = (1.0 - f) * BASIS.nodes[k][i] + f * BASIS.nodes[k][i + 1];
+                assert!((lb.basis[k].x - want).abs() < 1e-6, "basis {k} at {l}");
+            }
         }
         let lb = LaneBasis::new(&Wavelengths::sample(0.5));
         assert_eq!(lb.illuminant(Vec3::new(f32::NAN, -1.0, 0.0)), Vec4::ZERO);

@@ -64,23 +64,39 @@ impl Wavelengths {
     /// `p(λ) = B / (T₁ − T₀) · sech²(B(λ − C))` on `[λ_min, λ_max]`, with `B = 0.0072` nm⁻¹,
     /// `C = 538` nm, `T₀ = tanh(B(λ_min − C))`, `T₁ = tanh(B(λ_max − C))`,
     ///
-    /// i.e. `λ_j = C + artanh(T₀ + u_j·(T₁ − T₀)) / B`, `pdf_j = p(λ_j)`. The density roughly
-    /// follows the CMFs' envelope, so fewer lanes land in the deep red and violet where
-    /// `x̄, ȳ, z̄ ≈ 0`. The rotation is done in `u`, so the lanes are stratified in the CDF.
+    /// i.e. `λ_j = C + artanh(T₀ + u_j·(T₁ − T₀)) / B`. The density roughly follows the CMFs'
+    /// envelope, so fewer lanes land in the deep red and violet where `x̄, ȳ, z̄ ≈ 0`. The
+    /// rotation is done in `u`, so the lanes are stratified in the CDF.
+    ///
+    /// The inverse CDF is tabulated at 4097 knots `λ_i = F⁻¹(i/4096)` (in f64, once) and
+    /// interpolated linearly — no transcendental function per path. The density this samples is
+    /// therefore piecewise constant, `p_i = (1/4096) / (λ_{i+1} − λ_i)` on knot interval `i`,
+    /// within 0.75 % of `p(λ)` (at the ends of the range, where the knots are 0.6 nm apart);
+    /// that exact density is the lane's `pdf`.
     pub fn sample_visible(u: f32) -> Self {
-        let u = sanitize_u(u) as f64;
+        let u = sanitize_u(u);
+        let table = &*VISIBLE_TABLE;
         let mut lambda = [0.0; N_LANES];
         let mut pdf = [0.0; N_LANES];
         for j in 0..N_LANES {
-            let mut uj = u + j as f64 / N_LANES as f64;
+            let mut uj = u + j as f32 / N_LANES as f32;
             if uj >= 1.0 {
                 uj -= 1.0;
             }
-            let (l, p) = visible_sample(uj);
-            lambda[j] = l as f32;
-            pdf[j] = p as f32;
+            let x = uj * VISIBLE_KNOTS as f32;
+            let i = (x as usize).min(VISIBLE_KNOTS - 1);
+            let f = x - i as f32;
+            let (a, b) = (table.lambda[i], table.lambda[i + 1]);
+            lambda[j] = (a + f * (b - a)).clamp(LAMBDA_MIN, LAMBDA_MAX);
+            pdf[j] = table.pdf[i];
         }
         Wavelengths { lambda, pdf }
+    }
+
+    /// Builds the table of [`sample_visible`](Self::sample_visible) now (once per process)
+    /// rather than in the first path.
+    pub fn prepare() {
+        std::sync::LazyLock::force(&VISIBLE_TABLE);
     }
 
     /// The four wavelengths, nm; lane 0 is the hero.
@@ -160,20 +176,35 @@ pub fn visible_pdf(lambda_nm: f64) -> f64 {
     VIS_B / ((t1 - t0) * c * c)
 }
 
-/// Its inverse, `λ = C + artanh(T₀ + u·(T₁ − T₀)) / B`, clamped to the range.
-#[cfg(test)]
-fn visible_inverse_cdf(u: f64) -> f64 {
-    visible_sample(u).0
+/// Knot intervals of the tabulated inverse CDF of [`Wavelengths::sample_visible`].
+const VISIBLE_KNOTS: usize = 4096;
+
+/// The tabulated inverse CDF: `lambda[i] = F⁻¹(i / N)` (N + 1 knots) and the density sampled
+/// on each interval, `pdf[i] = (1/N) / (lambda[i+1] − lambda[i])`.
+struct VisibleTable {
+    lambda: Vec<f32>,
+    pdf: Vec<f32>,
 }
 
-/// The wavelength at CDF value `u` and its density: with t = T₀ + u (T₁ − T₀) = tanh(B(λ − C)),
-/// λ = C + artanh(t)/B and, since sech² = 1 − tanh², pdf = B (1 − t²)/(T₁ − T₀) — one artanh,
-/// no cosh.
-fn visible_sample(u: f64) -> (f64, f64) {
+static VISIBLE_TABLE: std::sync::LazyLock<VisibleTable> = std::sync::LazyLock::new(|| {
+    let knots: Vec<f64> = (0..=VISIBLE_KNOTS)
+        .map(|i| visible_inverse_cdf(i as f64 / VISIBLE_KNOTS as f64))
+        .collect();
+    VisibleTable {
+        lambda: knots.iter().map(|&l| l as f32).collect(),
+        pdf: knots
+            .windows(2)
+            .map(|w| (1.0 / (VISIBLE_KNOTS as f64 * (w[1] - w[0]))) as f32)
+            .collect(),
+    }
+});
+
+/// Its inverse, `λ = C + artanh(T₀ + u·(T₁ − T₀)) / B`, clamped to the range (the knots of
+/// [`Wavelengths::sample_visible`]'s table).
+fn visible_inverse_cdf(u: f64) -> f64 {
     let (t0, t1) = visible_t_range();
     let t = t0 + u * (t1 - t0);
-    let l = (VIS_C + t.atanh() / VIS_B).clamp(LAMBDA_MIN as f64, LAMBDA_MAX as f64);
-    (l, VIS_B * (1.0 - t * t) / (t1 - t0))
+    (VIS_C + t.atanh() / VIS_B).clamp(LAMBDA_MIN as f64, LAMBDA_MAX as f64)
 }
 
 #[cfg(test)]
@@ -258,12 +289,37 @@ mod tests {
             let wl = Wavelengths::sample_visible((s as f32 + 0.5) / n as f32);
             for (l, p) in wl.lambda().into_iter().zip(wl.pdf()) {
                 assert!((360.0..=830.0).contains(&l));
-                assert!((p as f64 - visible_pdf(l as f64)).abs() < 1e-6 * p as f64);
+                assert!((p as f64 - visible_pdf(l as f64)).abs() < 7.5e-3 * p as f64);
                 let b = ((visible_cdf(l as f64) * n as f64) as usize).min(n - 1);
                 counts[b] += 1;
             }
         }
         assert!(counts.iter().all(|&c| c == 4), "{counts:?}");
+        // The f32 evaluation against the f64 inverse CDF, densely.
+        let mut worst = 0.0f64;
+        for i in 0..100_000 {
+            // u < 1: at u = 1 the lanes wrap round to λ_min.
+            let u = i as f32 / 100_000.0;
+            let hero = Wavelengths::sample_visible(u);
+            worst = worst.max((hero.hero() as f64 - visible_inverse_cdf(u as f64)).abs());
+        }
+        assert!(
+            worst < 0.01,
+            "tabulated wavelengths off by up to {worst} nm"
+        );
+        // The reported pdf is the exact density of the sampler: within each knot interval
+        // the wavelengths are uniform, and the interval holds 1/N of the probability.
+        let t = &*VISIBLE_TABLE;
+        let mass: f64 = (0..VISIBLE_KNOTS)
+            .map(|i| t.pdf[i] as f64 * (t.lambda[i + 1] - t.lambda[i]) as f64)
+            .sum();
+        assert!((mass - 1.0).abs() < 1e-4, "{mass}");
+        for i in [0, 1, 1000, 2048, 4095] {
+            let u = (i as f32 + 0.5) / VISIBLE_KNOTS as f32;
+            let wl = Wavelengths::sample_visible(u);
+            assert_eq!(wl.pdf()[0], t.pdf[i]);
+            assert!(wl.hero() > t.lambda[i] && wl.hero() < t.lambda[i + 1]);
+        }
     }
 
     #[test]
