@@ -307,7 +307,7 @@ impl EnvImage {
         let p = uv * self.size - 0.5;
         // floor(p) for p ≥ −1 without libm's floorf (baseline x86-64 has no roundss): shift by
         // one, truncate, shift back. `as` saturates, so huge or NaN inputs stay in range.
-        let (xi, yi) = ((p.x + 1.0) as i64 - 1, (p.y + 1.0) as i64 - 1);
+        let (xi, yi) = ((p.x + 1.0) as i32 as i64 - 1, (p.y + 1.0) as i32 as i64 - 1);
         let (tx, ty) = (p.x - xi as f32, p.y - yi as f32);
         let (x0, x1) = if wrap_u {
             let x0 = if (0..w as i64).contains(&xi) {

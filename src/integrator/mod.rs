@@ -12,7 +12,7 @@
 pub mod path;
 
 use crate::accel::{Hit, Ray, Traverse};
-use crate::film::{Film, ShiftedSums};
+use crate::film::{Film, ShiftedSums, Welford, Welford3};
 use crate::rng::Rng;
 use crate::scene::{Mode, RenderSettings, Scene};
 use crate::spectrum::{self, LaneBasis, Wavelengths};
@@ -83,14 +83,52 @@ pub const PASS_SPP: u32 = 8;
 pub const RGB_LANE_WAVELENGTHS: [f32; 4] = [700.0, 550.0, 425.0, 550.0];
 
 struct TileResult {
+    sum: Vec<Vec3>,
+    luminance: Vec<ShiftedSums<f64>>,
+    channels: Vec<ShiftedSums<DVec3>>,
+    rays: RayCounts,
+}
+
+/// A tile's share of the film, accumulated over the passes.
+struct TileFilm {
     x0: u32,
     y0: u32,
     w: u32,
     h: u32,
     sum: Vec<Vec3>,
-    luminance: Vec<ShiftedSums<f64>>,
-    channels: Vec<ShiftedSums<DVec3>>,
+    luminance: Vec<Welford>,
+    channels: Vec<Welford3>,
     rays: RayCounts,
+    /// Pixel samples rendered (non-finite ones included).
+    samples: u64,
+}
+
+impl TileFilm {
+    fn new(x0: u32, y0: u32, w: u32, h: u32) -> Self {
+        let n = (w * h) as usize;
+        TileFilm {
+            x0,
+            y0,
+            w,
+            h,
+            sum: vec![Vec3::ZERO; n],
+            luminance: vec![Welford::default(); n],
+            channels: vec![Welford3::default(); n],
+            rays: RayCounts::default(),
+            samples: 0,
+        }
+    }
+
+    /// Adds one pass over the tile.
+    fn merge(&mut self, pass: &TileResult, spp: u32) {
+        self.rays.add(&pass.rays);
+        self.samples += self.sum.len() as u64 * spp as u64;
+        for k in 0..self.sum.len() {
+            self.sum[k] += pass.sum[k];
+            self.luminance[k].merge(&pass.luminance[k].stats());
+            self.channels[k].merge(&pass.channels[k].stats());
+        }
+    }
 }
 
 /// Per-thread scratch buffers of a tile pass, allocated once per tile pass (never per ray).
@@ -131,8 +169,11 @@ pub fn render<T: Traverse>(
     }
     let start = Instant::now();
     let (w, h) = (settings.width, settings.height);
-    let tiles: Vec<(u32, u32)> = (0..h.div_ceil(TILE))
+    // The film is kept tile by tile during the render, so that every pass merges its samples
+    // in parallel (no serial step between passes); it is assembled once at the end.
+    let mut tiles: Vec<TileFilm> = (0..h.div_ceil(TILE))
         .flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE)))
+        .map(|(x0, y0)| TileFilm::new(x0, y0, TILE.min(w - x0), TILE.min(h - y0)))
         .collect();
     let rgb_media: Vec<MediumSample> = scene
         .media
@@ -153,43 +194,41 @@ pub fn render<T: Traverse>(
         },
     };
 
-    let mut film = Film::new(w, h);
-    let mut rays = RayCounts::default();
-    let mut samples_done = 0u64;
     let mut complete = true;
     let mut s0 = 0;
     while s0 < settings.spp && complete {
         let s1 = (s0 + PASS_SPP).min(settings.spp);
-        let results: Vec<Option<TileResult>> = tiles
-            .par_iter()
-            .map(|&(x0, y0)| {
+        let done = tiles
+            .par_iter_mut()
+            .map(|tile| {
                 if control.cancel.load(Ordering::Relaxed) {
-                    return None;
+                    return 0;
                 }
-                let tile = ctx.render_tile(x0, y0, s0..s1);
+                let result = ctx.render_tile(tile.x0, tile.y0, s0..s1);
+                tile.merge(&result, s1 - s0);
                 (control.progress)((tile.w * tile.h * (s1 - s0)) as u64);
-                Some(tile)
+                1
             })
-            .collect();
-        for r in &results {
-            let Some(t) = r else {
-                complete = false;
-                continue;
-            };
-            rays.add(&t.rays);
-            samples_done += (t.w * t.h * (s1 - s0)) as u64;
-            for j in 0..t.h {
-                for i in 0..t.w {
-                    let k = (j * t.w + i) as usize;
-                    let p = ((t.y0 + j) * w + t.x0 + i) as usize;
-                    film.sum[p] += t.sum[k];
-                    film.count[p] += t.luminance[k].n;
-                    film.luminance[p].merge(&t.luminance[k].stats());
-                    film.channels[p].merge(&t.channels[k].stats());
-                }
+            .sum::<usize>();
+        complete = done == tiles.len();
+        s0 = s1;
+    }
+    let mut film = Film::new(w, h);
+    let mut rays = RayCounts::default();
+    let mut samples_done = 0u64;
+    for t in &tiles {
+        rays.add(&t.rays);
+        samples_done += t.samples;
+        for j in 0..t.h {
+            for i in 0..t.w {
+                let k = (j * t.w + i) as usize;
+                let p = ((t.y0 + j) * w + t.x0 + i) as usize;
+                film.sum[p] = t.sum[k];
+                film.count[p] = t.luminance[k].n;
+                film.luminance[p] = t.luminance[k];
+                film.channels[p] = t.channels[k];
             }
         }
-        s0 = s1;
     }
     RenderOutput {
         film,
@@ -215,18 +254,15 @@ struct Context<'a, T: Traverse> {
 }
 
 impl<T: Traverse> Context<'_, T> {
-    /// Film position of sample `s` in pixel (x, y): jittered strata on the first strata²
-    /// samples, uniform after.
-    fn film_position(&self, x: u32, y: u32, s: u32, rng: &mut Rng) -> (f32, f32) {
-        let (jx, jy) = rng.uniform2();
+    /// Where sample `s` lies within its pixel: jittered strata on the first strata² samples
+    /// (cell origin and size), the whole pixel after. The same for every pixel.
+    fn stratum(&self, s: u32) -> (f32, f32, f32) {
         let n = self.strata;
         if (s as u64) < n as u64 * n as u64 {
-            (
-                x as f32 + ((s % n) as f32 + jx) / n as f32,
-                y as f32 + ((s / n) as f32 + jy) / n as f32,
-            )
+            let size = 1.0 / n as f32;
+            ((s % n) as f32 * size, (s / n) as f32 * size, size)
         } else {
-            (x as f32 + jx, y as f32 + jy)
+            (0.0, 0.0, 1.0)
         }
     }
 
@@ -236,10 +272,6 @@ impl<T: Traverse> Context<'_, T> {
         let (tw, th) = (TILE.min(w - x0), TILE.min(settings.height - y0));
         let n = (tw * th) as usize;
         let mut tile = TileResult {
-            x0,
-            y0,
-            w: tw,
-            h: th,
             sum: vec![Vec3::ZERO; n],
             luminance: vec![ShiftedSums::default(); n],
             channels: vec![ShiftedSums::default(); n],
@@ -264,17 +296,22 @@ impl<T: Traverse> Context<'_, T> {
             batch.rays.clear();
             batch.rngs.clear();
             batch.wavelength_strata.clear();
-            for k in 0..n as u32 {
-                let (x, y) = (x0 + k % tw, y0 + k / tw);
-                let pixel = y as u64 * w as u64 + x as u64;
-                let mut rng = Rng::for_sample(settings.seed, pixel, s as u64);
-                let (fx, fy) = self.film_position(x, y, s, &mut rng);
-                batch.rays.push(self.raygen.ray(fx, fy));
-                batch.rngs.push(rng);
-                let key = crate::rng::mix64(pixel ^ settings.seed.rotate_left(32)) as u32;
-                batch
-                    .wavelength_strata
-                    .push(crate::rng::permute(s, settings.spp, key));
+            let (ox, oy, size) = self.stratum(s);
+            for y in y0..y0 + th {
+                for x in x0..x0 + tw {
+                    let pixel = y as u64 * w as u64 + x as u64;
+                    let mut rng = Rng::for_sample(settings.seed, pixel, s as u64);
+                    let (jx, jy) = rng.uniform2();
+                    let (fx, fy) = (x as f32 + ox + jx * size, y as f32 + oy + jy * size);
+                    batch.rays.push(self.raygen.ray(fx, fy));
+                    batch.rngs.push(rng);
+                    if settings.mode == Mode::Spectral {
+                        let key = crate::rng::mix64(pixel ^ settings.seed.rotate_left(32)) as u32;
+                        batch
+                            .wavelength_strata
+                            .push(crate::rng::permute(s, settings.spp, key));
+                    }
+                }
             }
             self.accel.intersect_many(&batch.rays, &mut batch.hits);
             tile.rays.camera += n as u64;

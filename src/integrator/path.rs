@@ -120,6 +120,21 @@ impl MediumSample {
         Self::from_parts(eta, Vec4::from_array(sa), dispersive)
     }
 
+    /// (n, k) per lane.
+    #[inline]
+    pub fn nk(&self) -> (Vec4, Vec4) {
+        (self.n, self.k)
+    }
+
+    /// The real index per lane and whether it varies between lanes.
+    #[inline]
+    pub fn real(&self) -> RealIndex {
+        RealIndex {
+            n: self.n,
+            dispersive: self.dispersive,
+        }
+    }
+
     fn from_parts(eta: [Complex64; 4], sigma_a: Vec4, dispersive: bool) -> Self {
         MediumSample {
             eta,
@@ -130,6 +145,13 @@ impl MediumSample {
             dispersive,
         }
     }
+}
+
+/// The real part of a [`MediumSample`]: what refraction needs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RealIndex {
+    pub n: Vec4,
+    pub dispersive: bool,
 }
 
 /// The scene's media tabulated every nanometre over the spectral range 360–830 nm, so that a
@@ -187,7 +209,7 @@ impl MediaTable {
         let mut sa = [0.0f32; 4];
         for l in 0..4 {
             let x = (lambdas_nm[l] - TABLE_START_NM).clamp(0.0, (TABLE_LEN - 1) as f32);
-            let i = (x as usize).min(TABLE_LEN - 2);
+            let i = (x as u32 as usize).min(TABLE_LEN - 2);
             let f = (x - i as f32) as f64;
             let (a, b) = (row[i], row[i + 1]);
             eta[l] = Complex64::new(a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]));
@@ -471,8 +493,10 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         let mut total = Vec4::ZERO;
         let mut beta = Vec4::ONE;
         loop {
-            let medium = *self.media.get(stack.current());
-            let absorbing = medium.absorbing;
+            let (absorbing, sigma_a) = {
+                let m = self.media.get(stack.current());
+                (m.absorbing, m.sigma_a)
+            };
             let Some(h) = hit else {
                 // Escaping to the environment: through an absorbing medium nothing arrives.
                 if !absorbing {
@@ -489,8 +513,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
                 // Beer–Lambert over the segment just travelled: Tr = exp(−σa d).
                 let d = h.t * ray.dir.length();
                 let tr = Vec4::from_array(
-                    medium
-                        .sigma_a
+                    sigma_a
                         .to_array()
                         .map(|s| optics::beer_lambert(s as f64, d as f64) as f32),
                 );
@@ -612,15 +635,18 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
     /// A metal: Fresnel reflectance of the complex index R(λ), reflection only.
     fn metal(&mut self, ray: &Ray, sh: &SurfaceHit, depth: u32, stack: MediaStack) -> Event {
         let material = &self.scene.materials[sh.material as usize];
-        let n_i = *self.media.get(stack.current());
-        let n_t = *self.media.get(material.inside);
+        let (from, inside) = (stack.current(), material.inside);
+        let (ni, ki) = self.media.get(from).nk();
+        let (nt, kt) = self.media.get(inside).nk();
         let cos_i = sh.ns.dot(ray.dir).abs().min(1.0);
-        let r = if n_i.k == Vec4::ZERO {
+        let r = if ki == Vec4::ZERO {
             // Seen from a non-absorbing medium (air): the real closed form, all lanes at once.
-            optics::fresnel_conductor(cos_i, n_t.n / n_i.n, n_t.k / n_i.n)
+            optics::fresnel_conductor(cos_i, nt / ni, kt / ni)
         } else {
+            let eta_i = self.media.get(from).eta;
+            let eta_t = self.media.get(inside).eta;
             Vec4::from_array(std::array::from_fn(|l| {
-                optics::fresnel_complex(cos_i as f64, n_i.eta[l], n_t.eta[l]).r as f32
+                optics::fresnel_complex(cos_i as f64, eta_i[l], eta_t[l]).r as f32
             }))
         };
         let dir = reflect_off(-ray.dir, sh);
@@ -657,7 +683,8 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         } else {
             stack.left(material.outside)
         };
-        let (mi, mt) = (*self.media.get(from), *self.media.get(to));
+        // The real indices per lane, and whether they differ between lanes.
+        let (mi, mt) = (self.media.get(from).real(), self.media.get(to).real());
         // Dispersion in spectral mode: the refracted direction depends on the wavelength, so
         // only the hero wavelength can follow it (pbrt-v4's "terminate secondary").
         if (mi.dispersive || mt.dispersive) && self.active.y != 0.0 {
@@ -671,8 +698,8 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         let (mut ni, mut nt) = (0.0, 0.0);
         for l in 0..4 {
             let a = self.active[l] as f64;
-            ni += a * mi.eta[l].re;
-            nt += a * mt.eta[l].re;
+            ni += a * mi.n[l] as f64;
+            nt += a * mt.n[l] as f64;
         }
         let eta = (nt / ni) as f32;
         let wo = -ray.dir;
@@ -695,12 +722,12 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         let r = match refracted {
             None => Vec4::ONE,
             Some(_) => per_lane(same, |l| {
-                optics::fresnel_dielectric(cos_i, mi.eta[l].re, mt.eta[l].re).r as f32
+                optics::fresnel_dielectric(cos_i, mi.n[l] as f64, mt.n[l] as f64).r as f32
             }),
         } * self.active;
         let t = (Vec4::ONE - r) * self.active;
         let scale = per_lane(same, |l| {
-            optics::radiance_scale_on_transmission(mi.eta[l].re, mt.eta[l].re) as f32
+            optics::radiance_scale_on_transmission(mi.n[l] as f64, mt.n[l] as f64) as f32
         });
         let reflected = spawn(sh.p, sh.ng, optics::reflect(wo, n), self.offset_floor);
         if depth < self.split {

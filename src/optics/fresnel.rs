@@ -185,8 +185,16 @@ pub fn fresnel_conductor(cos_i: f32, eta: Vec4, kappa: Vec4) -> Vec4 {
     let (c2, s2) = (c * c, 1.0 - c * c);
     let (eta2, kappa2) = (eta * eta, kappa * kappa);
     let t0 = eta2 - kappa2 - Vec4::splat(s2);
-    let a2b2 = sqrt4(t0 * t0 + 4.0 * eta2 * kappa2);
-    let a = sqrt4(((a2b2 + t0) * 0.5).max(Vec4::ZERO));
+    let four_e2k2 = 4.0 * eta2 * kappa2;
+    let a2b2 = sqrt4(t0 * t0 + four_e2k2);
+    // a² = (a² + b² + t₀)/2 cancels where t₀ < 0 (strong absorption, small η): there use the
+    // equal (a² + b² + t₀)(a² + b² − t₀) / (2(a² + b² − t₀)) = 2η²κ² / (a² + b² − t₀).
+    let a2 = Vec4::select(
+        t0.cmpge(Vec4::ZERO),
+        (a2b2 + t0) * 0.5,
+        ratio_or_zero(0.5 * four_e2k2, a2b2 - t0),
+    );
+    let a = sqrt4(a2.max(Vec4::ZERO));
     let t1 = a2b2 + Vec4::splat(c2);
     let t2 = 2.0 * c * a;
     let rs = ratio_or_one(t1 - t2, t1 + t2);
@@ -201,6 +209,12 @@ pub fn fresnel_conductor(cos_i: f32, eta: Vec4, kappa: Vec4) -> Vec4 {
 #[inline]
 fn sqrt4(v: Vec4) -> Vec4 {
     Vec4::from_array(v.to_array().map(f32::sqrt))
+}
+
+/// Lane-wise num / den, 0 where den is 0.
+#[inline]
+fn ratio_or_zero(num: Vec4, den: Vec4) -> Vec4 {
+    Vec4::select(den.cmpeq(Vec4::ZERO), Vec4::ZERO, num / den)
 }
 
 /// Lane-wise num / den, 1 where den is 0.

@@ -314,7 +314,7 @@ impl LaneBasis {
         for (row, &l) in rows.iter_mut().zip(wl.lambda().iter()) {
             // `max` then `min` maps NaN to λ_min.
             let x = (l - LAMBDA_MIN).max(0.0).min((LANE_TABLE_LEN - 1) as f32);
-            let i = (x as usize).min(LANE_TABLE_LEN - 2);
+            let i = (x as u32 as usize).min(LANE_TABLE_LEN - 2);
             let f = x - i as f32;
             let (a, b) = (&table[i], &table[i + 1]);
             *row = std::array::from_fn(|k| a[k].lerp(b[k], f));

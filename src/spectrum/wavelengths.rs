@@ -84,7 +84,7 @@ impl Wavelengths {
                 uj -= 1.0;
             }
             let x = uj * VISIBLE_KNOTS as f32;
-            let i = (x as usize).min(VISIBLE_KNOTS - 1);
+            let i = (x as u32 as usize).min(VISIBLE_KNOTS - 1);
             let f = x - i as f32;
             let (a, b) = (table.lambda[i], table.lambda[i + 1]);
             lambda[j] = (a + f * (b - a)).clamp(LAMBDA_MIN, LAMBDA_MAX);
