@@ -84,16 +84,24 @@ declare -A variants=([spectral]="scalar_spectral llvm_ad_spectral" [rgb]="llvm_a
 for rep in $(seq 1 "$reps"); do
   for scene in bunny elephant; do
     for mode in spectral rgb; do
+      # The elephant also with --split 0: Russian roulette from the first bounce, one path per
+      # sample like Mitsuba's path tracer (the default splits the first 2 dielectric bounces).
+      splits="2"
+      [ "$scene" = elephant ] && splits="2 0"
+      for split in $splits; do
       for t in 1 2; do
         "$bin" render "${file[$scene]}" --size "${size}x${size}" --spp "$spp" \
-          --max-depth "${depth[$scene]}" "--$mode" --threads "$t" --accel embree -q \
+          --max-depth "${depth[$scene]}" "--$mode" --threads "$t" --split "$split" --accel embree -q \
           --stats "$out/stats.json" -o "$out/specula-$scene-$mode.exr"
-        python3 - "$out/stats.json" "$scene" "$mode" "$t" "$rep" >> "$results" <<'EOF'
+        who=specula
+        [ "$split" = 0 ] && who=specula-split0
+        python3 - "$out/stats.json" "$scene" "$mode" "$t" "$rep" "$who" >> "$results" <<'EOF'
 import json, sys
 s = json.load(open(sys.argv[1]))
-print(json.dumps({"who": "specula", "scene": sys.argv[2], "mode": sys.argv[3], "threads": int(sys.argv[4]),
+print(json.dumps({"who": sys.argv[6], "scene": sys.argv[2], "mode": sys.argv[3], "threads": int(sys.argv[4]),
                   "rep": int(sys.argv[5]), "s": s["render_seconds"], "rays": s["total_rays"]}))
 EOF
+      done
       done
       [ -n "$mitsuba" ] || continue
       for v in ${variants[$mode]}; do

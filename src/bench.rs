@@ -256,13 +256,14 @@ pub enum Variant {
 }
 
 impl Variant {
-    /// The variants that trace `kind` (packets for camera rays only, if `packets`).
+    /// The variants that trace `kind` (packets, if `packets`, for the closest-hit kinds: camera
+    /// and incoherent rays).
     pub fn for_kind(kind: RayKind, packets: bool) -> Vec<Variant> {
         let mut v = Vec::new();
         #[cfg(feature = "embree")]
         {
             v.push(Variant::Embree);
-            if kind == RayKind::Camera && packets {
+            if kind != RayKind::Shadow && packets {
                 for p in [PacketSize::X4, PacketSize::X8, PacketSize::X16] {
                     v.push(Variant::EmbreePacket(p));
                 }
@@ -1037,7 +1038,7 @@ pub struct BenchArgs {
     /// Camera resolution (SIZE × SIZE rays; the incoherent set has as many).
     #[arg(long, default_value_t = SIZE)]
     pub size: u32,
-    /// Leave out the Embree packet variants (4/8/16) of the camera rays.
+    /// Leave out the Embree packet variants (4/8/16) of the camera and incoherent rays.
     #[arg(long)]
     pub no_packets: bool,
     /// The chart (PNG).

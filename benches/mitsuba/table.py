@@ -2,7 +2,7 @@
 """The render-speed table of scripts/render-bench.sh from its raw results.
 
 Usage: table.py RESULTS.jsonl LOAD_START LOAD_END REPS SIZE SPP [RATIO.json]
-RESULTS.jsonl has one JSON object per run: who (specula or a Mitsuba variant), scene, mode,
+RESULTS.jsonl has one JSON object per run: who (specula, specula-split0 or a Mitsuba variant), scene, mode,
 threads, rep, s (render seconds), rays (specula), first_s (Mitsuba's first call). Medians are
 taken over whatever repetitions are present (a partial file works).
 """
@@ -27,15 +27,18 @@ print(f"\nspecula vs Mitsuba 3: {size}x{size}, {spp} spp, medians of {reps} inte
       f"1-min load average {load0} at start, {load1} at end (2 cores)\n")
 print("| scene | mode | threads | specula s | specula Mrays/s | scaling 1→2 | Mitsuba variant | Mitsuba s (warm) | Mitsuba first call s | specula / Mitsuba | traversal-only Mrays/s | render/traversal |")
 print("|---|---|---|---|---|---|---|---|---|---|---|---|")
-for scene in ["bunny", "elephant"]:
+# "specula": default settings (splitting on the first 2 bounces); "specula-split0": --split 0
+# (roulette from the first bounce, one path per sample, as Mitsuba's path tracer).
+for scene, who, label in [("bunny", "specula", "bunny"), ("elephant", "specula", "elephant"),
+                          ("elephant", "specula-split0", "elephant, --split 0")]:
     for mode in ["spectral", "rgb"]:
         for t in [1, 2]:
-            s = med(T[("specula", scene, mode, t)])
+            s = med(T[(who, scene, mode, t)])
             if s is None: continue
-            rays = R[("specula", scene, mode, t)]
-            s1, s2 = med(T[("specula", scene, mode, 1)]), med(T[("specula", scene, mode, 2)])
+            rays = R[(who, scene, mode, t)]
+            s1, s2 = med(T[(who, scene, mode, 1)]), med(T[(who, scene, mode, 2)])
             scal = f"{s1 / s2:.2f}×" if (t == 2 and s1 and s2) else ""
-            q = ratio.get((scene, mode, t))
+            q = ratio.get((scene, mode, t)) if who == "specula" else None
             tr = f"{q['traverse_mrays_s']:.2f}" if q else "–"
             rr = f"{q['ratio']:.2f}" if q else "–"
             mv = [v for v in variants[mode] if T[(v, scene, mode, t)]] or [None]
@@ -45,4 +48,4 @@ for scene in ["bunny", "elephant"]:
                 else:
                     m = med(T[(v, scene, mode, t)]); vn = v
                     ms = f"{m:.3f}"; first = f"{med(F[(v, scene, mode, t)]):.3f}"; cmp = f"{s / m:.2f}"
-                print(f"| {scene} | {mode} | {t} | {s:.3f} | {rays / s / 1e6:.2f} | {scal} | {vn} | {ms} | {first} | {cmp} | {tr} | {rr} |")
+                print(f"| {label} | {mode} | {t} | {s:.3f} | {rays / s / 1e6:.2f} | {scal} | {vn} | {ms} | {first} | {cmp} | {tr} | {rr} |")
