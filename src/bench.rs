@@ -1272,9 +1272,11 @@ mod tests {
             packets: true,
         };
         let report = run(&[mesh], &config, &mut |_| {}).unwrap();
-        let per_kind = Variant::for_kind(RayKind::Camera, true).len()
-            + 2 * Variant::for_kind(RayKind::Incoherent, true).len();
-        assert_eq!(report.rows.len(), 2 * per_kind);
+        let per_thread_count: usize = RayKind::ALL
+            .iter()
+            .map(|&k| Variant::for_kind(k, true).len())
+            .sum();
+        assert_eq!(report.rows.len(), 2 * per_thread_count);
         // All variants agree on the number of hits of each ray set (up to rays through edges).
         for r in &report.rows {
             let first = report

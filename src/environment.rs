@@ -31,7 +31,7 @@ use std::fs::File;
 use std::io::BufReader;
 use std::path::{Path, PathBuf};
 
-use glam::{Vec2, Vec3, Vec3A};
+use glam::{Vec2, Vec3, Vec3A, Vec4};
 
 use crate::{Error, Result};
 
@@ -81,7 +81,7 @@ impl EnvSettings {
 /// (u = ½) looks along −Z, u = ¾ along +X, u = 0 ≡ 1 along +Z.
 pub mod latlong {
     use super::PI;
-    use glam::{Vec2, Vec3};
+    use glam::{Vec2, Vec3, Vec4};
 
     /// Direction (any length > 0) → (u, v) ∈ [0, 1]². θ is taken as atan2(√(x² + z²), y),
     /// which is accurate at the poles (unlike acos), both angles by [`atan2`](super::atan2).
@@ -90,6 +90,14 @@ pub mod latlong {
         let phi = super::atan2(d.x, -d.z);
         let theta = super::atan2((d.x * d.x + d.z * d.z).sqrt(), d.y);
         Vec2::new(0.5 + phi * (0.5 / PI), theta * (1.0 / PI))
+    }
+
+    /// [`dir_to_uv`] of four directions given by their coordinates (x, y, z per lane).
+    #[inline]
+    pub fn dir_to_uv4(x: Vec4, y: Vec4, z: Vec4) -> (Vec4, Vec4) {
+        let phi = super::atan2_4(x, -z);
+        let theta = super::atan2_4((x * x + z * z).sqrt(), y);
+        (0.5 + phi * (0.5 / PI), theta * (1.0 / PI))
     }
 
     /// (u, v) → unit direction: φ = 2π (u − ½), θ = π v,
@@ -152,16 +160,7 @@ pub mod angular {
 /// several times more and is called for every environment lookup.
 #[inline]
 pub(crate) fn atan2(y: f32, x: f32) -> f32 {
-    const C: [f32; 8] = [
-        0.999_999_34,
-        -0.333_298_6,
-        0.199_465_65,
-        -0.139_086_26,
-        0.096_421_89,
-        -0.055_912_214,
-        0.021_862_881,
-        -0.004_054_546,
-    ];
+    const C: [f32; 8] = ATAN_COEFFICIENTS;
     let (ax, ay) = (x.abs(), y.abs());
     if ax == 0.0 && ay == 0.0 {
         // libm gives ±0 or ±π here; 0 is as good for a lookup.
@@ -187,6 +186,40 @@ pub(crate) fn atan2(y: f32, x: f32) -> f32 {
         r = PI - r;
     }
     r.copysign(y)
+}
+
+/// The coefficients of [`atan2`]'s polynomial: atan(a) ≈ a·Σ C_k a^(2k) on [0, 1].
+const ATAN_COEFFICIENTS: [f32; 8] = [
+    0.999_999_34,
+    -0.333_298_6,
+    0.199_465_65,
+    -0.139_086_26,
+    0.096_421_89,
+    -0.055_912_214,
+    0.021_862_881,
+    -0.004_054_546,
+];
+
+/// [`atan2`] of four pairs at once (the same polynomial and reductions, lane by lane in SIMD).
+#[inline]
+fn atan2_4(y: Vec4, x: Vec4) -> Vec4 {
+    let c = ATAN_COEFFICIENTS.map(Vec4::splat);
+    let (ax, ay) = (x.abs(), y.abs());
+    let steep = ay.cmpgt(ax);
+    let (lo, hi) = (Vec4::select(steep, ax, ay), Vec4::select(steep, ay, ax));
+    let both_zero = hi.cmpeq(Vec4::ZERO);
+    let a = lo / Vec4::select(both_zero, Vec4::ONE, hi);
+    let s = a * a;
+    let (s2, s4) = (s * s, s * s * s * s);
+    let p01 = c[0] + c[1] * s;
+    let p23 = c[2] + c[3] * s;
+    let p45 = c[4] + c[5] * s;
+    let p67 = c[6] + c[7] * s;
+    let p = (p01 + p23 * s2) + (p45 + p67 * s2) * s4;
+    let mut r = a * p;
+    r = Vec4::select(steep, Vec4::splat(std::f32::consts::FRAC_PI_2) - r, r);
+    r = Vec4::select(x.cmplt(Vec4::ZERO), Vec4::splat(PI) - r, r);
+    Vec4::select(both_zero, Vec4::ZERO, r.copysign(y))
 }
 
 /// A linear-RGB image held in memory, row 0 at the top. Every texel is finite and ≥ 0.
@@ -303,8 +336,13 @@ impl EnvImage {
     /// give); anything else is clamped to the image.
     #[inline]
     fn bilinear(&self, uv: Vec2, wrap_u: bool) -> Vec3 {
+        self.bilinear_texels(uv * self.size - 0.5, wrap_u)
+    }
+
+    /// [`bilinear`](Self::bilinear) at texel coordinates `p = uv · size − ½`.
+    #[inline]
+    fn bilinear_texels(&self, p: Vec2, wrap_u: bool) -> Vec3 {
         let (w, h) = (self.width, self.height);
-        let p = uv * self.size - 0.5;
         // floor(p) for p ≥ −1 without libm's floorf (baseline x86-64 has no roundss): shift by
         // one, truncate, shift back. `as` saturates, so huge or NaN inputs stay in range.
         let (xi, yi) = ((p.x + 1.0) as i32 as i64 - 1, (p.y + 1.0) as i32 as i64 - 1);
@@ -508,6 +546,32 @@ impl Environment {
                 map.radiance_local(map.world_to_local(dir))
             }
         }
+    }
+
+    /// [`radiance`](Self::radiance) of four directions at once: lat-long maps compute the
+    /// four (u, v) in SIMD; the result equals four `radiance` calls up to f32 rounding.
+    pub fn radiance4(&self, dirs: [Vec3; 4]) -> [Vec3; 4] {
+        let map = match self {
+            Environment::Constant(c) => return [*c; 4],
+            Environment::Map(map) if map.mapping == Mapping::LatLong => map,
+            Environment::Map(_) => return dirs.map(|d| self.radiance(d)),
+        };
+        let valid = dirs.map(|d| d.is_finite() && d != Vec3::ZERO);
+        let local = dirs.map(|d| map.world_to_local(d));
+        let x = Vec4::from_array(local.map(|d| d.x));
+        let y = Vec4::from_array(local.map(|d| d.y));
+        let z = Vec4::from_array(local.map(|d| d.z));
+        let (u, v) = latlong::dir_to_uv4(x, y, z);
+        let image = &map.image;
+        let px = (u * image.size.x - 0.5).to_array();
+        let py = (v * image.size.y - 0.5).to_array();
+        std::array::from_fn(|l| {
+            if valid[l] {
+                map.intensity * image.bilinear_texels(Vec2::new(px[l], py[l]), true)
+            } else {
+                Vec3::ZERO
+            }
+        })
     }
 
     /// Draws a direction with density roughly proportional to the radiance from two uniform
@@ -1000,6 +1064,43 @@ mod tests {
         assert!((super::atan2(-1.0, 0.0) + PI / 2.0).abs() < 1e-7);
         assert!((super::atan2(0.0, -1.0) - PI).abs() < 1e-7);
         assert!(super::atan2(f32::NAN, 1.0).is_nan());
+    }
+
+    /// Four lookups at once equal four single lookups, invalid directions included.
+    #[test]
+    fn radiance4_equals_radiance() {
+        let image = EnvImage::from_fn(64, 32, |x, y| {
+            Vec3::new(x as f32, y as f32, ((x * 7 + y * 3) % 5) as f32)
+        })
+        .unwrap();
+        let mut rng = TestRng(9);
+        for (mapping, rotation) in [
+            (Mapping::LatLong, 0.0),
+            (Mapping::LatLong, 73.0),
+            (Mapping::Angular, 10.0),
+        ] {
+            let env = map(image.clone(), mapping, rotation);
+            for i in 0..2000 {
+                let mut dirs = [rng.dir(), rng.dir() * 3.0, rng.dir(), rng.dir()];
+                match i % 5 {
+                    0 => dirs[1] = Vec3::ZERO,
+                    1 => dirs[2] = Vec3::new(f32::NAN, 0.0, 1.0),
+                    2 => dirs[3] = Vec3::Y,
+                    3 => dirs[0] = Vec3::new(0.0, 0.0, -1.0),
+                    _ => {}
+                }
+                let four = env.radiance4(dirs);
+                for (d, got) in dirs.iter().zip(four) {
+                    let want = env.radiance(*d);
+                    assert!(
+                        (got - want).abs().max_element() <= 1e-4 * (1.0 + want.max_element()),
+                        "{mapping:?} {d}: {got} vs {want}"
+                    );
+                }
+            }
+        }
+        let c = Environment::constant(Vec3::splat(0.5));
+        assert_eq!(c.radiance4([Vec3::X; 4]), [Vec3::splat(0.5); 4]);
     }
 
     #[test]

@@ -321,14 +321,21 @@ impl<T: Traverse> Context<'_, T> {
             for k in 0..n {
                 batch.radiance[k] = self.sample(&mut batch, k, &mut tile.rays);
             }
+            // The environment's share, four escapes at a time.
             let env = &self.scene.environment;
-            for e in &batch.escapes {
-                let rgb = env.radiance(e.dir);
-                let l = match settings.mode {
-                    Mode::Rgb => Vec4::from((rgb, 0.0)),
-                    Mode::Spectral => batch.lanes[e.path as usize].illuminant(rgb),
-                };
-                batch.radiance[e.path as usize] += e.weight * l;
+            for chunk in batch.escapes.chunks(4) {
+                let mut dirs = [Vec3::Z; 4];
+                for (d, e) in dirs.iter_mut().zip(chunk) {
+                    *d = e.dir;
+                }
+                let rgb = env.radiance4(dirs);
+                for (e, rgb) in chunk.iter().zip(rgb) {
+                    let l = match settings.mode {
+                        Mode::Rgb => Vec4::from((rgb, 0.0)),
+                        Mode::Spectral => batch.lanes[e.path as usize].illuminant(rgb),
+                    };
+                    batch.radiance[e.path as usize] += e.weight * l;
+                }
             }
             for k in 0..n {
                 let l = batch.radiance[k];

@@ -80,6 +80,7 @@ fn rtc_ray(ray: &Ray) -> sys::RTCRay {
 }
 
 /// Converts Embree's answer; spheres (`sphere[geom_id]`) get `u = v = 0`.
+#[inline(always)]
 fn hit(t: f32, geom_id: u32, prim_id: u32, u: f32, v: f32, sphere: &[bool]) -> Option<Hit> {
     if geom_id == INVALID {
         return None;
@@ -96,13 +97,17 @@ fn hit(t: f32, geom_id: u32, prim_id: u32, u: f32, v: f32, sphere: &[bool]) -> O
 }
 
 /// The closest hit of one ray.
+#[inline]
 pub(super) fn intersect1(scene: &Scene, ray: &Ray, sphere: &[bool]) -> Option<Hit> {
+    // Embree reads only the IDs of the hit on input (as the C API's initialisation does).
     let mut rayhit = sys::RTCRayHit {
         ray: rtc_ray(ray),
-        hit: sys::RTCHit::default(),
+        hit: sys::RTCHit {
+            geomID: INVALID,
+            primID: INVALID,
+            ..Default::default()
+        },
     };
-    rayhit.hit.geomID = INVALID;
-    rayhit.hit.primID = INVALID;
     rayhit.hit.instID.fill(INVALID);
     #[cfg(not(embree4))]
     // SAFETY: `scene` is committed (a `Scene` always is) and borrowed for the call; context
