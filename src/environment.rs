@@ -84,7 +84,7 @@ pub mod latlong {
     use glam::{Vec2, Vec3, Vec4};
 
     /// Direction (any length > 0) → (u, v) ∈ [0, 1]². θ is taken as atan2(√(x² + z²), y),
-    /// which is accurate at the poles (unlike acos), both angles by [`atan2`](super::atan2).
+    /// which is accurate at the poles (unlike acos), both angles by the crate's polynomial `atan2`.
     #[inline]
     pub fn dir_to_uv(d: Vec3) -> Vec2 {
         let phi = super::atan2(d.x, -d.z);
@@ -155,37 +155,13 @@ pub mod angular {
 /// rounding; an ulp of π is 2.4·10⁻⁷): the octant is
 /// reduced to a = min(|x|, |y|) / max(|x|, |y|) ∈ [0, 1], where
 /// atan(a) ≈ a·P(a²) with P a degree-7 polynomial fitted to minimise the largest error on
-/// [0, 1] (coefficients fitted for specula, see the test); then atan2 = π/2 − atan(a) when
+/// [0, 1] (fitted for specula by iteratively reweighted least squares; the test measures the
+/// error against libm); then atan2 = π/2 − atan(a) when
 /// |y| > |x|, π − that when x < 0, and the sign of y. atan2(0, 0) = 0. libm's `atan2f` costs
 /// several times more and is called for every environment lookup.
 #[inline]
 pub(crate) fn atan2(y: f32, x: f32) -> f32 {
-    const C: [f32; 8] = ATAN_COEFFICIENTS;
-    let (ax, ay) = (x.abs(), y.abs());
-    if ax == 0.0 && ay == 0.0 {
-        // libm gives ±0 or ±π here; 0 is as good for a lookup.
-        return 0.0;
-    }
-    let steep = ay > ax;
-    // NaN in either argument makes `a` NaN, and the result.
-    let a = if steep { ax / ay } else { ay / ax };
-    // Estrin's scheme (a shorter dependency chain than Horner's); not `mul_add`, which is a
-    // libm call without FMA in the target (baseline x86-64).
-    let s = a * a;
-    let (s2, s4) = (s * s, s * s * s * s);
-    let p01 = C[0] + C[1] * s;
-    let p23 = C[2] + C[3] * s;
-    let p45 = C[4] + C[5] * s;
-    let p67 = C[6] + C[7] * s;
-    let p = (p01 + p23 * s2) + (p45 + p67 * s2) * s4;
-    let mut r = a * p;
-    if steep {
-        r = std::f32::consts::FRAC_PI_2 - r;
-    }
-    if x < 0.0 {
-        r = PI - r;
-    }
-    r.copysign(y)
+    atan2_4(Vec4::splat(y), Vec4::splat(x)).x
 }
 
 /// The coefficients of [`atan2`]'s polynomial: atan(a) ≈ a·Σ C_k a^(2k) on [0, 1].
@@ -200,14 +176,16 @@ const ATAN_COEFFICIENTS: [f32; 8] = [
     -0.004_054_546,
 ];
 
-/// [`atan2`] of four pairs at once (the same polynomial and reductions, lane by lane in SIMD).
+/// [`atan2`] of four pairs at once, lane by lane in SIMD. Estrin's scheme for the polynomial (a
+/// shorter dependency chain than Horner's); no `mul_add`, which is a libm call without FMA in
+/// the target (baseline x86-64). NaN in either argument gives NaN.
 #[inline]
 fn atan2_4(y: Vec4, x: Vec4) -> Vec4 {
     let c = ATAN_COEFFICIENTS.map(Vec4::splat);
     let (ax, ay) = (x.abs(), y.abs());
     let steep = ay.cmpgt(ax);
     let (lo, hi) = (Vec4::select(steep, ax, ay), Vec4::select(steep, ay, ax));
-    let both_zero = hi.cmpeq(Vec4::ZERO);
+    let both_zero = ax.cmpeq(Vec4::ZERO) & ay.cmpeq(Vec4::ZERO);
     let a = lo / Vec4::select(both_zero, Vec4::ONE, hi);
     let s = a * a;
     let (s2, s4) = (s * s, s * s * s * s);
@@ -1064,6 +1042,7 @@ mod tests {
         assert!((super::atan2(-1.0, 0.0) + PI / 2.0).abs() < 1e-7);
         assert!((super::atan2(0.0, -1.0) - PI).abs() < 1e-7);
         assert!(super::atan2(f32::NAN, 1.0).is_nan());
+        assert!(super::atan2(f32::NAN, 0.0).is_nan() && super::atan2(0.0, f32::NAN).is_nan());
     }
 
     /// Four lookups at once equal four single lookups, invalid directions included.

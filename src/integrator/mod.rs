@@ -153,7 +153,10 @@ struct Batch<'m> {
 ///
 /// The image is rendered in passes of [`PASS_SPP`] samples; each pass renders all
 /// [`TILE`]² tiles in parallel. Within a tile, the camera rays of one sample index are traced
-/// as one batch ([`Traverse::intersect_many`]: packets on Embree). Every pixel sample draws
+/// as one batch ([`Traverse::intersect_many`]: packets on Embree), their paths followed one by
+/// one (secondary rays singly: Embree's packets are slower on incoherent rays), and the
+/// batch's rays that escaped to the environment are looked up together, four at a time
+/// ([`crate::environment::Environment::radiance4`]). Every pixel sample draws
 /// from its own generator keyed by (seed, pixel, sample) and pixels add their samples in
 /// sample order, so the image is bit-identical for any number of threads.
 pub fn render<T: Traverse>(

@@ -5,7 +5,9 @@
 //! A path carries four *lanes* of radiance (a [`Vec4`]). In RGB mode the lanes are R, G, B at
 //! the course framework's wavelengths 700, 550, 425 nm (the fourth lane is unused); in spectral
 //! mode they are four wavelengths of one hero-wavelength sample. Media are evaluated at the
-//! lanes' wavelengths once per path ([`MediumSample`]).
+//! lanes' wavelengths when a path first needs them ([`PathMedia`], [`MediumSample`]). What
+//! arrives from the environment is not looked up here: escaping rays are recorded
+//! ([`Escape`]) and looked up per batch of paths by the render loop.
 //!
 //! Depth counts bounces: the camera ray has depth 0 and the rays leaving the `d`-th surface hit
 //! depth `d + 1`. At a hit of depth `d`:
