@@ -290,8 +290,14 @@ impl<T: Traverse> Context<'_, T> {
                 None => PathMedia::fixed(self.rgb_media),
             },
             radiance: vec![Vec4::ZERO; n],
-            wavelengths: Vec::with_capacity(n),
-            lanes: Vec::with_capacity(n),
+            wavelengths: match settings.mode {
+                Mode::Spectral => vec![Wavelengths::sample(0.0); n],
+                Mode::Rgb => Vec::new(),
+            },
+            lanes: match settings.mode {
+                Mode::Spectral => vec![LaneBasis::default(); n],
+                Mode::Rgb => Vec::new(),
+            },
             escapes: Vec::with_capacity(2 * n),
         };
         for s in samples {
@@ -319,8 +325,6 @@ impl<T: Traverse> Context<'_, T> {
             self.accel.intersect_many(&batch.rays, &mut batch.hits);
             tile.rays.camera += n as u64;
             batch.escapes.clear();
-            batch.wavelengths.clear();
-            batch.lanes.clear();
             for k in 0..n {
                 batch.radiance[k] = self.sample(&mut batch, k, &mut tile.rays);
             }
@@ -391,12 +395,13 @@ impl<T: Traverse> Context<'_, T> {
                 let u = (stratum as f32 + rng.uniform()) / settings.spp as f32;
                 let wl = Wavelengths::sample_visible(u);
                 batch.media.start_path(wl.lambda());
-                let lanes = LaneBasis::new(&wl);
+                // Built in its slot of the batch (no copy of its 160 bytes).
+                batch.lanes[k].set(&wl);
                 let mut tracer = PathTracer::new(
                     self.scene,
                     self.accel,
                     &mut batch.media,
-                    Colour::Spectral(&lanes, wl),
+                    Colour::Spectral(&batch.lanes[k], wl),
                     settings,
                     self.offset_floor,
                     counts,
@@ -405,8 +410,7 @@ impl<T: Traverse> Context<'_, T> {
                     k as u32,
                 );
                 let l = tracer.li_hit(ray, hit, 0, MediaStack::default(), Vec4::ONE);
-                batch.wavelengths.push(tracer.wavelengths().unwrap_or(wl));
-                batch.lanes.push(lanes);
+                batch.wavelengths[k] = tracer.wavelengths().unwrap_or(wl);
                 l
             }
         }

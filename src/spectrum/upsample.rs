@@ -266,8 +266,9 @@ fn split_illuminant(rgb: Vec3) -> (f32, Vec3) {
 /// Build it once per camera path ([`LaneBasis::new`]: four lookups in a 1 nm table); then
 /// [`albedo`](Self::albedo) and [`illuminant`](Self::illuminant) cost a few comparisons and
 /// three 4-wide multiply-adds each. Rebuild it if the wavelengths change (they do not when
-/// [`Wavelengths::terminate_secondary`] only changes pdfs).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// [`Wavelengths::terminate_secondary`] only changes pdfs). `Default` is all zeros, a
+/// placeholder for buffers: every conversion through it gives 0.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LaneBasis {
     basis: [Vec4; 6],
     d65: Vec4,
@@ -309,6 +310,14 @@ impl LaneBasis {
     }
 
     pub fn new(wl: &Wavelengths) -> Self {
+        let mut lanes = LaneBasis::default();
+        lanes.set(wl);
+        lanes
+    }
+
+    /// Rebuilds `self` for `wl` in place ([`new`](Self::new) without moving the result).
+    #[inline]
+    pub fn set(&mut self, wl: &Wavelengths) {
         let table = &*LANE_TABLE;
         let mut rows = [[Vec4::ZERO; 3]; N_LANES];
         for (row, &l) in rows.iter_mut().zip(wl.lambda().iter()) {
@@ -322,18 +331,16 @@ impl LaneBasis {
         // Rows are per lane; the basis is wanted per spectrum across the lanes: transpose.
         let cmyr = Mat4::from_cols(rows[0][0], rows[1][0], rows[2][0], rows[3][0]).transpose();
         let gbd = Mat4::from_cols(rows[0][1], rows[1][1], rows[2][1], rows[3][1]).transpose();
-        LaneBasis {
-            basis: [
-                cmyr.x_axis,
-                cmyr.y_axis,
-                cmyr.z_axis,
-                cmyr.w_axis,
-                gbd.x_axis,
-                gbd.y_axis,
-            ],
-            d65: gbd.z_axis,
-            cmf: rows.map(|r| r[2].truncate()),
-        }
+        self.basis = [
+            cmyr.x_axis,
+            cmyr.y_axis,
+            cmyr.z_axis,
+            cmyr.w_axis,
+            gbd.x_axis,
+            gbd.y_axis,
+        ];
+        self.d65 = gbd.z_axis;
+        self.cmf = rows.map(|r| r[2].truncate());
     }
 
     /// The path's XYZ from its lane radiances — [`to_xyz`](super::to_xyz) with the CMFs
