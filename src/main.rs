@@ -145,7 +145,7 @@ fn parse_on_off(s: &str) -> std::result::Result<bool, String> {
 const EXIT_INTERRUPTED: i32 = 130;
 
 fn main() {
-    let cli = Cli::parse();
+    let cli = Cli::try_parse().unwrap_or_else(|e| usage_error(e));
     let result = match cli.command {
         Command::Render(args) => render(args),
         Command::Info => info(),
@@ -168,6 +168,29 @@ fn main() {
         eprintln!("specula: error: {msg}");
         std::process::exit(1);
     }
+}
+
+/// Help and version go to stdout as clap prints them; a malformed command line becomes one
+/// line on stderr (clap's message up to its usage block, its lines joined) and exit status 2.
+fn usage_error(e: clap::Error) -> ! {
+    use clap::error::ErrorKind;
+    if matches!(
+        e.kind(),
+        ErrorKind::DisplayHelp
+            | ErrorKind::DisplayVersion
+            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+    ) {
+        e.exit();
+    }
+    let text = e.render().to_string();
+    let message: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .take_while(|l| !l.starts_with("Usage:"))
+        .filter(|l| !l.is_empty() && !l.starts_with("For more information"))
+        .collect();
+    eprintln!("specula: {} (specula --help for usage)", message.join("; "));
+    std::process::exit(2);
 }
 
 fn info() -> Result<()> {

@@ -150,6 +150,33 @@ fn expect_failure(files: &[(&str, &str)], extra: &[&str], expect: &str) {
 
 const TRI_OBJ: &str = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
 
+/// A malformed command line: one line on stderr naming the problem, nothing on stdout, exit 2.
+#[test]
+fn usage_errors_are_one_line() {
+    let dir = common::temp_dir("usage-errors");
+    for (args, expect) in [
+        (&["render", "--spp", "abc"][..], "'abc' for '--spp"),
+        (&["render", "--bogus"][..], "'--bogus'"),
+        (
+            &["bench", "--rays", "foo"][..],
+            "possible values: camera, incoherent, shadow",
+        ),
+        (&["frob"][..], "'frob'"),
+        (&["media", "a", "b"][..], "'b'"),
+    ] {
+        let o = specula(args, &dir);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(expect), "{args:?}: {err}");
+        assert!(o.stdout.is_empty(), "{args:?}");
+    }
+    // Help and version are not errors.
+    let o = specula(&["--version"], &dir);
+    assert_eq!(o.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&o.stdout).starts_with("specula "));
+}
+
 #[test]
 fn missing_scene_file() {
     expect_failure(&[], &[], "scene.toml: No such file");
