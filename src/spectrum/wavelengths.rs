@@ -7,6 +7,7 @@
 //! lower variance: the lanes are stratified over the range.
 
 use super::cie::{LAMBDA_MAX, LAMBDA_MIN};
+use glam::{UVec4, Vec4};
 
 /// Number of wavelengths per path.
 pub const N_LANES: usize = 4;
@@ -74,23 +75,21 @@ impl Wavelengths {
     /// within 0.75 % of `p(λ)` (at the ends of the range, where the knots are 0.6 nm apart);
     /// that exact density is the lane's `pdf`.
     pub fn sample_visible(u: f32) -> Self {
-        let u = sanitize_u(u);
         let table = &*VISIBLE_TABLE;
-        let mut lambda = [0.0; N_LANES];
-        let mut pdf = [0.0; N_LANES];
-        for j in 0..N_LANES {
-            let mut uj = u + j as f32 / N_LANES as f32;
-            if uj >= 1.0 {
-                uj -= 1.0;
-            }
-            let x = uj * VISIBLE_KNOTS as f32;
-            let i = (x as u32 as usize).min(VISIBLE_KNOTS - 1);
-            let f = x - i as f32;
-            let (a, b) = (table.lambda[i], table.lambda[i + 1]);
-            lambda[j] = (a + f * (b - a)).clamp(LAMBDA_MIN, LAMBDA_MAX);
-            pdf[j] = table.pdf[i];
+        // The four rotated samples in SIMD; the table lookups lane by lane.
+        let uj = Vec4::splat(sanitize_u(u)) + Vec4::new(0.0, 0.25, 0.5, 0.75);
+        let uj = Vec4::select(uj.cmpge(Vec4::ONE), uj - 1.0, uj);
+        let x = uj * VISIBLE_KNOTS as f32;
+        let i = x.as_uvec4().min(UVec4::splat(VISIBLE_KNOTS as u32 - 1));
+        let f = x - i.as_vec4();
+        let i = i.to_array().map(|i| i as usize);
+        let a = Vec4::from_array(i.map(|i| table.lambda[i]));
+        let b = Vec4::from_array(i.map(|i| table.lambda[i + 1]));
+        let lambda = (a + f * (b - a)).clamp(Vec4::splat(LAMBDA_MIN), Vec4::splat(LAMBDA_MAX));
+        Wavelengths {
+            lambda: lambda.to_array(),
+            pdf: i.map(|i| table.pdf[i]),
         }
-        Wavelengths { lambda, pdf }
     }
 
     /// Builds the table of [`sample_visible`](Self::sample_visible) now (once per process)
@@ -182,8 +181,8 @@ const VISIBLE_KNOTS: usize = 4096;
 /// The tabulated inverse CDF: `lambda[i] = F⁻¹(i / N)` (N + 1 knots) and the density sampled
 /// on each interval, `pdf[i] = (1/N) / (lambda[i+1] − lambda[i])`.
 struct VisibleTable {
-    lambda: Vec<f32>,
-    pdf: Vec<f32>,
+    lambda: [f32; VISIBLE_KNOTS + 1],
+    pdf: [f32; VISIBLE_KNOTS],
 }
 
 static VISIBLE_TABLE: std::sync::LazyLock<VisibleTable> = std::sync::LazyLock::new(|| {
@@ -191,11 +190,10 @@ static VISIBLE_TABLE: std::sync::LazyLock<VisibleTable> = std::sync::LazyLock::n
         .map(|i| visible_inverse_cdf(i as f64 / VISIBLE_KNOTS as f64))
         .collect();
     VisibleTable {
-        lambda: knots.iter().map(|&l| l as f32).collect(),
-        pdf: knots
-            .windows(2)
-            .map(|w| (1.0 / (VISIBLE_KNOTS as f64 * (w[1] - w[0]))) as f32)
-            .collect(),
+        lambda: std::array::from_fn(|i| knots[i] as f32),
+        pdf: std::array::from_fn(|i| {
+            (1.0 / (VISIBLE_KNOTS as f64 * (knots[i + 1] - knots[i]))) as f32
+        }),
     }
 });
 
