@@ -2,9 +2,8 @@
 //! malformed or hostile input in a temporary copy of its folder and must fail cleanly:
 //!
 //! * the expected exit code (1 for a bad input, 2 for a command line clap rejects);
-//! * exactly one line on stderr (for exit code 2: exactly one `error:` line, clap adds a usage
-//!   hint), containing every expected substring — the file name, and the line where the loader
-//!   knows it;
+//! * exactly one line on stderr, `specula: error: …`, containing every expected substring — the
+//!   file name, and the line where the loader knows it (for exit code 2, clap's message);
 //! * no panic message;
 //! * no file created (no image, no `*.tmp` leftover) and every input file byte-for-byte unchanged.
 //!
@@ -118,32 +117,20 @@ fn run_case(case: &Case, defaults: &[String], backend: &str) -> Vec<String> {
             case.exit
         ));
     }
+    // Both kinds (a bad input, and a command line clap rejects): one `specula: error: ` line.
     let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
-    let error_line = if case.exit == 2 {
-        // clap: `error: …`, then a usage hint.
-        let errors: Vec<&str> = lines
-            .iter()
-            .copied()
-            .filter(|l| l.starts_with("error:"))
-            .collect();
-        if errors.len() != 1 {
-            problems.push(format!("{} `error:` lines, expected 1", errors.len()));
+    if lines.len() != 1 {
+        problems.push(format!("{} stderr lines, expected 1", lines.len()));
+    }
+    let error_line = match lines.first() {
+        Some(l) if l.starts_with("specula: error: ") => l,
+        Some(l) => {
+            problems.push(format!(
+                "the line does not start with `specula: error: `: {l}"
+            ));
+            l
         }
-        errors.first().copied().unwrap_or("")
-    } else {
-        if lines.len() != 1 {
-            problems.push(format!("{} stderr lines, expected 1", lines.len()));
-        }
-        match lines.first() {
-            Some(l) if l.starts_with("specula: error: ") => l,
-            Some(l) => {
-                problems.push(format!(
-                    "the line does not start with `specula: error: `: {l}"
-                ));
-                l
-            }
-            None => "",
-        }
+        None => "",
     };
     for want in &case.expect {
         if !error_line.contains(want.as_str()) {
