@@ -122,21 +122,6 @@ impl MediumSample {
         Self::from_parts(eta, Vec4::from_array(sa), dispersive)
     }
 
-    /// (n, k) per lane.
-    #[inline]
-    pub fn nk(&self) -> (Vec4, Vec4) {
-        (self.n, self.k)
-    }
-
-    /// The real index per lane and whether it varies between lanes.
-    #[inline]
-    pub fn real(&self) -> RealIndex {
-        RealIndex {
-            n: self.n,
-            dispersive: self.dispersive,
-        }
-    }
-
     fn from_parts(eta: [Complex64; 4], sigma_a: Vec4, dispersive: bool) -> Self {
         MediumSample {
             eta,
@@ -147,13 +132,6 @@ impl MediumSample {
             dispersive,
         }
     }
-}
-
-/// The real part of a [`MediumSample`]: what refraction needs.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RealIndex {
-    pub n: Vec4,
-    pub dispersive: bool,
 }
 
 /// The scene's media tabulated every nanometre over the spectral range 360–830 nm, so that a
@@ -638,8 +616,8 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
     fn metal(&mut self, ray: &Ray, sh: &SurfaceHit, depth: u32, stack: MediaStack) -> Event {
         let material = &self.scene.materials[sh.material as usize];
         let (from, inside) = (stack.current(), material.inside);
-        let (ni, ki) = self.media.get(from).nk();
-        let (nt, kt) = self.media.get(inside).nk();
+        let (ni, ki) = (self.media.get(from).n, self.media.get(from).k);
+        let (nt, kt) = (self.media.get(inside).n, self.media.get(inside).k);
         let cos_i = sh.ns.dot(ray.dir).abs().min(1.0);
         let r = if ki == Vec4::ZERO {
             // Seen from a non-absorbing medium (air): the real closed form, all lanes at once.
@@ -686,10 +664,11 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
             stack.left(material.outside)
         };
         // The real indices per lane, and whether they differ between lanes.
-        let (mi, mt) = (self.media.get(from).real(), self.media.get(to).real());
+        let (ni_lanes, di) = (self.media.get(from).n, self.media.get(from).dispersive);
+        let (nt_lanes, dt) = (self.media.get(to).n, self.media.get(to).dispersive);
         // Dispersion in spectral mode: the refracted direction depends on the wavelength, so
         // only the hero wavelength can follow it (pbrt-v4's "terminate secondary").
-        if (mi.dispersive || mt.dispersive) && self.active.y != 0.0 {
+        if (di || dt) && self.active.y != 0.0 {
             if let Colour::Spectral(_, ref mut wl) = self.colour {
                 wl.terminate_secondary();
                 self.active = Vec4::new(1.0, 0.0, 0.0, 0.0);
@@ -700,8 +679,8 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         let (mut ni, mut nt) = (0.0, 0.0);
         for l in 0..4 {
             let a = self.active[l] as f64;
-            ni += a * mi.n[l] as f64;
-            nt += a * mt.n[l] as f64;
+            ni += a * ni_lanes[l] as f64;
+            nt += a * nt_lanes[l] as f64;
         }
         let eta = (nt / ni) as f32;
         let wo = -ray.dir;
@@ -720,16 +699,16 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         let cos_i = wo.dot(n).clamp(0.0, 1.0) as f64;
         let refracted = optics::refract(wo, n, eta);
         // Without dispersion every lane has the same indices: evaluate once.
-        let same = !(mi.dispersive || mt.dispersive);
+        let same = !(di || dt);
         let r = match refracted {
             None => Vec4::ONE,
             Some(_) => per_lane(same, |l| {
-                optics::fresnel_dielectric(cos_i, mi.n[l] as f64, mt.n[l] as f64).r as f32
+                optics::fresnel_dielectric(cos_i, ni_lanes[l] as f64, nt_lanes[l] as f64).r as f32
             }),
         } * self.active;
         let t = (Vec4::ONE - r) * self.active;
         let scale = per_lane(same, |l| {
-            optics::radiance_scale_on_transmission(mi.n[l] as f64, mt.n[l] as f64) as f32
+            optics::radiance_scale_on_transmission(ni_lanes[l] as f64, nt_lanes[l] as f64) as f32
         });
         let reflected = spawn(sh.p, sh.ng, optics::reflect(wo, n), self.offset_floor);
         if depth < self.split {

@@ -186,7 +186,7 @@ pub fn fresnel_conductor(cos_i: f32, eta: Vec4, kappa: Vec4) -> Vec4 {
     let (eta2, kappa2) = (eta * eta, kappa * kappa);
     let t0 = eta2 - kappa2 - Vec4::splat(s2);
     let four_e2k2 = 4.0 * eta2 * kappa2;
-    let a2b2 = sqrt4(t0 * t0 + four_e2k2);
+    let a2b2 = (t0 * t0 + four_e2k2).sqrt();
     // a² = (a² + b² + t₀)/2 cancels where t₀ < 0 (strong absorption, small η): there use the
     // equal (a² + b² + t₀)(a² + b² − t₀) / (2(a² + b² − t₀)) = 2η²κ² / (a² + b² − t₀).
     let a2 = Vec4::select(
@@ -194,7 +194,7 @@ pub fn fresnel_conductor(cos_i: f32, eta: Vec4, kappa: Vec4) -> Vec4 {
         (a2b2 + t0) * 0.5,
         ratio_or_zero(0.5 * four_e2k2, a2b2 - t0),
     );
-    let a = sqrt4(a2.max(Vec4::ZERO));
+    let a = a2.max(Vec4::ZERO).sqrt();
     let t1 = a2b2 + Vec4::splat(c2);
     let t2 = 2.0 * c * a;
     let rs = ratio_or_one(t1 - t2, t1 + t2);
@@ -203,12 +203,6 @@ pub fn fresnel_conductor(cos_i: f32, eta: Vec4, kappa: Vec4) -> Vec4 {
     let rp = rs * ratio_or_one(t3 - t4, t3 + t4);
     // Rounding can leave R a few ulps below 0 where n_t = n_i.
     (0.5 * (rs + rp)).clamp(Vec4::ZERO, Vec4::ONE)
-}
-
-/// Lane-wise square root.
-#[inline]
-fn sqrt4(v: Vec4) -> Vec4 {
-    Vec4::from_array(v.to_array().map(f32::sqrt))
 }
 
 /// Lane-wise num / den, 0 where den is 0.
