@@ -192,7 +192,10 @@ fn build(scene: &Scene) -> Accel {
     Accel::build(Backend::Embree, &scene.shapes()).expect("embree build")
 }
 
-fn criterion_benches(c: &mut Criterion) {
+/// Runs `f` for every (demo, mode) whose assets are present, on every thread count: the
+/// scene, its Embree structure, the log of the rays its render traces, the thread count and a
+/// pool of that many threads.
+fn each_case(mut f: impl FnMut(&Demo, &str, &Scene, &Accel, &RayLog, usize, &rayon::ThreadPool)) {
     for demo in &DEMOS {
         for (mode, mode_name) in MODES {
             let Some(scene) = load(demo, mode) else {
@@ -200,31 +203,44 @@ fn criterion_benches(c: &mut Criterion) {
             };
             let accel = build(&scene);
             let log = record(&scene, &accel);
-            let rays = log.total();
             for threads in THREADS {
-                let p = pool(threads);
-                let id = format!("{}/{mode_name}", demo.name);
-                let mut g = c.benchmark_group("render");
-                g.sample_size(10)
-                    .measurement_time(Duration::from_secs(20))
-                    .warm_up_time(Duration::from_secs(1))
-                    .throughput(Throughput::Elements(rays));
-                g.bench_function(BenchmarkId::new(&id, format!("t{threads}")), |b| {
-                    b.iter(|| p.install(|| render(&scene, &accel)).rays.total())
-                });
-                g.finish();
-                let mut g = c.benchmark_group("traverse");
-                g.sample_size(10)
-                    .measurement_time(Duration::from_secs(10))
-                    .warm_up_time(Duration::from_secs(1))
-                    .throughput(Throughput::Elements(rays));
-                g.bench_function(BenchmarkId::new(&id, format!("t{threads}")), |b| {
-                    b.iter(|| p.install(|| replay(&log, &accel)))
-                });
-                g.finish();
+                f(
+                    demo,
+                    mode_name,
+                    &scene,
+                    &accel,
+                    &log,
+                    threads,
+                    &pool(threads),
+                );
             }
         }
     }
+}
+
+fn criterion_benches(c: &mut Criterion) {
+    each_case(|demo, mode_name, scene, accel, log, threads, p| {
+        let rays = log.total();
+        let id = format!("{}/{mode_name}", demo.name);
+        let mut g = c.benchmark_group("render");
+        g.sample_size(10)
+            .measurement_time(Duration::from_secs(20))
+            .warm_up_time(Duration::from_secs(1))
+            .throughput(Throughput::Elements(rays));
+        g.bench_function(BenchmarkId::new(&id, format!("t{threads}")), |b| {
+            b.iter(|| p.install(|| render(scene, accel)).rays.total())
+        });
+        g.finish();
+        let mut g = c.benchmark_group("traverse");
+        g.sample_size(10)
+            .measurement_time(Duration::from_secs(10))
+            .warm_up_time(Duration::from_secs(1))
+            .throughput(Throughput::Elements(rays));
+        g.bench_function(BenchmarkId::new(&id, format!("t{threads}")), |b| {
+            b.iter(|| p.install(|| replay(log, accel)))
+        });
+        g.finish();
+    });
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -242,46 +258,36 @@ fn median(mut v: Vec<f64>) -> f64 {
 fn ratio_report(out: &Path) {
     let repeats = env_u32("SPECULA_RATIO_REPEATS", 3).max(1);
     let mut rows = Vec::new();
-    for demo in &DEMOS {
-        for (mode, mode_name) in MODES {
-            let Some(scene) = load(demo, mode) else {
-                continue;
-            };
-            let accel = build(&scene);
-            let log = record(&scene, &accel);
-            let rays = log.total();
-            for threads in THREADS {
-                let p = pool(threads);
-                let (mut tr, mut tt) = (Vec::new(), Vec::new());
-                for _ in 0..repeats {
-                    let t0 = Instant::now();
-                    let o = p.install(|| render(&scene, &accel));
-                    tr.push(t0.elapsed().as_secs_f64());
-                    assert_eq!(o.rays.total(), rays, "renders are deterministic");
-                    let t0 = Instant::now();
-                    std::hint::black_box(p.install(|| replay(&log, &accel)));
-                    tt.push(t0.elapsed().as_secs_f64());
-                }
-                let (r, t) = (median(tr.clone()), median(tt.clone()));
-                let row = serde_json::json!({
-                    "scene": demo.name, "mode": mode_name, "threads": threads,
-                    "width": scene.settings.width, "height": scene.settings.height,
-                    "spp": scene.settings.spp, "max_depth": demo.depth,
-                    "rays": rays, "camera_rays": log.batches.iter().map(Vec::len).sum::<usize>(),
-                    "closest_rays": log.closest.len(), "shadow_rays": log.shadow.len(),
-                    "render_s": r, "traverse_s": t, "render_times_s": tr, "traverse_times_s": tt,
-                    "render_mrays_s": rays as f64 / r / 1e6,
-                    "traverse_mrays_s": rays as f64 / t / 1e6,
-                    "ratio": t / r,
-                });
-                eprintln!(
+    each_case(|demo, mode_name, scene, accel, log, threads, p| {
+        let rays = log.total();
+        let (mut tr, mut tt) = (Vec::new(), Vec::new());
+        for _ in 0..repeats {
+            let t0 = Instant::now();
+            let o = p.install(|| render(scene, accel));
+            tr.push(t0.elapsed().as_secs_f64());
+            assert_eq!(o.rays.total(), rays, "renders are deterministic");
+            let t0 = Instant::now();
+            std::hint::black_box(p.install(|| replay(log, accel)));
+            tt.push(t0.elapsed().as_secs_f64());
+        }
+        let (r, t) = (median(tr.clone()), median(tt.clone()));
+        let row = serde_json::json!({
+            "scene": demo.name, "mode": mode_name, "threads": threads,
+            "width": scene.settings.width, "height": scene.settings.height,
+            "spp": scene.settings.spp, "max_depth": demo.depth,
+            "rays": rays, "camera_rays": log.batches.iter().map(Vec::len).sum::<usize>(),
+            "closest_rays": log.closest.len(), "shadow_rays": log.shadow.len(),
+            "render_s": r, "traverse_s": t, "render_times_s": tr, "traverse_times_s": tt,
+            "render_mrays_s": rays as f64 / r / 1e6,
+            "traverse_mrays_s": rays as f64 / t / 1e6,
+            "ratio": t / r,
+        });
+        eprintln!(
                     "{:8} {:8} t{threads}: render {r:.3} s ({:.2} Mrays/s), traversal only {t:.3} s ({:.2} Mrays/s), ratio {:.2}",
                     demo.name, mode_name, rays as f64 / r / 1e6, rays as f64 / t / 1e6, t / r
                 );
-                rows.push(row);
-            }
-        }
-    }
+        rows.push(row);
+    });
     std::fs::write(out, serde_json::to_string_pretty(&rows).unwrap()).expect("write ratio JSON");
 }
 
