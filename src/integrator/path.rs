@@ -616,8 +616,14 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
     fn metal(&mut self, ray: &Ray, sh: &SurfaceHit, depth: u32, stack: MediaStack) -> Event {
         let material = &self.scene.materials[sh.material as usize];
         let (from, inside) = (stack.current(), material.inside);
-        let (ni, ki) = (self.media.get(from).n, self.media.get(from).k);
-        let (nt, kt) = (self.media.get(inside).n, self.media.get(inside).k);
+        let (ni, ki) = {
+            let m = self.media.get(from);
+            (m.n, m.k)
+        };
+        let (nt, kt) = {
+            let m = self.media.get(inside);
+            (m.n, m.k)
+        };
         let cos_i = sh.ns.dot(ray.dir).abs().min(1.0);
         let r = if ki == Vec4::ZERO {
             // Seen from a non-absorbing medium (air): the real closed form, all lanes at once.
@@ -664,8 +670,14 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
             stack.left(material.outside)
         };
         // The real indices per lane, and whether they differ between lanes.
-        let (ni_lanes, di) = (self.media.get(from).n, self.media.get(from).dispersive);
-        let (nt_lanes, dt) = (self.media.get(to).n, self.media.get(to).dispersive);
+        let (ni_lanes, di) = {
+            let m = self.media.get(from);
+            (m.n, m.dispersive)
+        };
+        let (nt_lanes, dt) = {
+            let m = self.media.get(to);
+            (m.n, m.dispersive)
+        };
         // Dispersion in spectral mode: the refracted direction depends on the wavelength, so
         // only the hero wavelength can follow it (pbrt-v4's "terminate secondary").
         if (di || dt) && self.active.y != 0.0 {
