@@ -5,9 +5,10 @@
 //!   Embree, as `specula render` does it after loading (the acceleration structure is built once
 //!   outside the timing). Throughput is reported in rays (criterion's "elem/s" = rays/s).
 //! * `traverse/...`: the exact rays that render traced — recorded once by wrapping the backend in
-//!   a [`Traverse`] that logs every call — replayed through Embree alone: the camera rays in the
-//!   same 16×16-tile batches (`intersect_many`, packets), the reflection/refraction rays one by
-//!   one (`intersect`), the shadow rays (`occluded`), on the same number of threads. This is the
+//!   a [`Traverse`] that logs every call — replayed through Embree alone: the path tracer's
+//!   waves (camera rays, then each bounce's rays) in the same batches (`intersect_many`:
+//!   packets where coherent), any single rays (`intersect`) and the shadow rays (`occluded`)
+//!   one by one, on the same number of threads. This is the
 //!   render's traversal-only cost, so render Mrays/s ÷ traversal Mrays/s is the fraction of the
 //!   time that is *not* shading, sampling and film work (the target: ≥ 0.7).
 //!
@@ -112,7 +113,7 @@ struct Recorder<'a, T> {
 
 #[derive(Default)]
 struct RayLog {
-    /// Camera batches, as passed to `intersect_many`.
+    /// Waves (camera rays, then each bounce's rays), as passed to `intersect_many`.
     batches: Vec<Vec<Ray>>,
     /// Continuation rays (reflection, refraction), in the order traced.
     closest: Vec<Ray>,
@@ -158,7 +159,7 @@ fn record(scene: &Scene, accel: &Accel) -> RayLog {
 }
 
 /// Traces the recorded rays with the backend alone (on the current rayon pool): the camera
-/// batches with `intersect_many`, the rest in chunks of 256 single rays. Returns a checksum so
+/// waves with `intersect_many`, the rest in chunks of 256 single rays. Returns a checksum so
 /// nothing is optimised away.
 fn replay(log: &RayLog, accel: &Accel) -> u64 {
     specula::with_traverse!(accel, a => replay_with(log, a))
@@ -275,7 +276,7 @@ fn ratio_report(out: &Path) {
             "scene": demo.name, "mode": mode_name, "threads": threads,
             "width": scene.settings.width, "height": scene.settings.height,
             "spp": scene.settings.spp, "max_depth": demo.depth,
-            "rays": rays, "camera_rays": log.batches.iter().map(Vec::len).sum::<usize>(),
+            "rays": rays, "wave_rays": log.batches.iter().map(Vec::len).sum::<usize>(),
             "closest_rays": log.closest.len(), "shadow_rays": log.shadow.len(),
             "render_s": r, "traverse_s": t, "render_times_s": tr, "traverse_times_s": tt,
             "render_mrays_s": rays as f64 / r / 1e6,

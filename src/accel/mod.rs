@@ -47,6 +47,35 @@ impl Ray {
     }
 }
 
+/// Rays whose directions all lie within this cosine of the first ray's (≈ 37°) count as
+/// [`coherent`].
+pub const COHERENT_COS: f32 = 0.8;
+
+/// Fewer rays than this are never [`coherent`]: a packet that is mostly empty costs more than
+/// its rays traced one by one.
+pub const COHERENT_MIN_RAYS: usize = 4;
+
+/// Whether `rays` are coherent enough to be traced as one packet: at least
+/// [`COHERENT_MIN_RAYS`] of them, every direction within angle acos([`COHERENT_COS`]) of the
+/// first one's. A packet's rays descend the BVH together, so it only pays when they visit
+/// mostly the same nodes: on the waves of the demo renders (Embree 3.13.5, 16-wide packets)
+/// packets took 0.33–0.36× the time of single rays on camera rays, 0.4–0.6× on the first
+/// reflections and refractions, and up to 3.5× on the scattered rays of deep glass paths; this
+/// test, applied per packet, was faster than either on every wave.
+pub fn coherent(rays: &[Ray]) -> bool {
+    let Some(first) = rays.first() else {
+        return false;
+    };
+    let (d0, l0) = (first.dir, first.dir.length_squared());
+    let cos2 = COHERENT_COS * COHERENT_COS;
+    rays.len() >= COHERENT_MIN_RAYS
+        && rays.iter().all(|r| {
+            // cos(d, d0) ≥ c without square roots: d·d0 > 0 and (d·d0)² ≥ c² |d|² |d0|².
+            let c = r.dir.dot(d0);
+            c > 0.0 && c * c >= cos2 * r.dir.length_squared() * l0
+        })
+}
+
 /// The closest intersection found by a backend.
 ///
 /// For triangles `(u, v)` are the barycentric coordinates of the hit with respect to the second
@@ -82,8 +111,9 @@ pub trait Traverse: Sync {
     fn intersect(&self, ray: &Ray) -> Option<Hit>;
     /// Whether any hit with `t` in `[ray.tnear, ray.tfar]` exists.
     fn occluded(&self, ray: &Ray) -> bool;
-    /// Closest hits for a batch of rays (coherent camera rays, say). Backends with packet
-    /// traversal override this; the default traces the rays one by one.
+    /// Closest hits for a batch of rays (a wave of the path tracer: camera rays, then the
+    /// rays their paths spawned). Backends with packet traversal override this and trace the
+    /// batch's [`coherent`] runs as packets; the default traces the rays one by one.
     fn intersect_many(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
         for (ray, hit) in rays.iter().zip(hits.iter_mut()) {
             *hit = self.intersect(ray);
@@ -174,4 +204,32 @@ macro_rules! with_traverse {
             $crate::accel::Accel::Bvh($t) => $body,
         }
     };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rays(dirs: &[Vec3]) -> Vec<Ray> {
+        dirs.iter().map(|&d| Ray::new(Vec3::ZERO, d)).collect()
+    }
+
+    #[test]
+    fn coherence_is_the_angle_to_the_first_direction() {
+        let c = COHERENT_COS;
+        let s = (1.0 - c * c).sqrt();
+        // Just inside and just outside the cone, at different lengths (directions need not be
+        // normalised).
+        let inside = Vec3::new(s * 0.99, 0.0, (1.0 - (s * 0.99).powi(2)).sqrt()) * 3.0;
+        let outside = Vec3::new(s * 1.01, 0.0, (1.0 - (s * 1.01).powi(2)).sqrt()) * 0.5;
+        let z = Vec3::Z * 2.0;
+        assert!(coherent(&rays(&[z, inside, z, inside])));
+        assert!(!coherent(&rays(&[z, inside, outside, z])));
+        // Opposite directions are never coherent.
+        assert!(!coherent(&rays(&[z, z, z, -z])));
+        // Too few rays for a packet.
+        assert!(!coherent(&rays(&[z; COHERENT_MIN_RAYS - 1])));
+        assert!(coherent(&rays(&[z; COHERENT_MIN_RAYS])));
+        assert!(!coherent(&[]));
+    }
 }

@@ -19,7 +19,7 @@ use crate::spectrum::{self, LaneBasis, Wavelengths};
 use glam::DVec3;
 use glam::{Vec3, Vec4};
 
-use path::{Colour, Escape, MediaStack, MediaTable, MediumSample, PathMedia, PathTracer};
+use path::{Colour, Escape, MediaTable, MediumSample, PathMedia, PathTracer, Segment, WaveOut};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -132,17 +132,21 @@ impl TileFilm {
 }
 
 /// Per-thread scratch buffers of a tile pass, allocated once per tile pass (never per ray).
+/// A batch holds the pass's paths, pixel-major (the samples of a pixel side by side).
 struct Batch<'m> {
+    /// The current wave: its segments, their rays (as the backend takes them) and hits.
+    wave: Vec<Segment>,
     rays: Vec<Ray>,
     hits: Vec<Option<Hit>>,
-    rngs: Vec<Rng>,
-    /// Per camera ray of the batch, the stratum of its hero wavelength: the sample index
-    /// permuted per pixel, so that the wavelength is independent of the film stratum.
-    wavelength_strata: Vec<u32>,
+    /// The next wave, reflected and refracted rays apart (see [`WaveOut`]).
+    reflected: Vec<Segment>,
+    refracted: Vec<Segment>,
     media: PathMedia<'m>,
-    /// Per path of the batch: its radiance so far (lanes), and in spectral mode its
-    /// wavelengths and lane basis.
+    /// Per path: its random numbers, its radiance so far and the lanes that still carry
+    /// radiance; in spectral mode its wavelengths and lane basis.
+    rngs: Vec<Rng>,
     radiance: Vec<Vec4>,
+    active: Vec<Vec4>,
     wavelengths: Vec<Wavelengths>,
     lanes: Vec<LaneBasis>,
     /// The batch's rays that escaped to the environment, looked up together at its end.
@@ -152,10 +156,12 @@ struct Batch<'m> {
 /// Renders `scene` with backend `accel`.
 ///
 /// The image is rendered in passes of [`PASS_SPP`] samples; each pass renders all
-/// [`TILE`]² tiles in parallel. Within a tile, the camera rays of one sample index are traced
-/// as one batch ([`Traverse::intersect_many`]: packets on Embree), their paths followed one by
-/// one (secondary rays singly: Embree's packets are slower on incoherent rays), and the
-/// batch's rays that escaped to the environment are looked up together, four at a time
+/// [`TILE`]² tiles in parallel. Within a tile the pass's paths are traced as a wavefront
+/// (see [`path`]): the camera rays of all its pixel samples, pixel-major, as one wave, then
+/// the rays they spawned, wave after wave, each wave with one
+/// [`Traverse::intersect_many`] call (packets of 16 on Embree: the samples of one pixel that
+/// took the same turns travel alike); at the end the rays that escaped to the environment are
+/// looked up together, four at a time
 /// ([`crate::environment::Environment::radiance4`]). Every pixel sample draws
 /// from its own generator keyed by (seed, pixel, sample) and pixels add their samples in
 /// sample order, so the image is bit-identical for any number of threads.
@@ -271,9 +277,13 @@ impl<T: Traverse> Context<'_, T> {
 
     fn render_tile(&self, x0: u32, y0: u32, samples: std::ops::Range<u32>) -> TileResult {
         let settings = self.settings;
+        let spectral = settings.mode == Mode::Spectral;
         let w = settings.width;
         let (tw, th) = (TILE.min(w - x0), TILE.min(settings.height - y0));
         let n = (tw * th) as usize;
+        let spp = samples.len();
+        // The pass's paths, pixel-major: path k is sample k % spp of pixel k / spp.
+        let m = n * spp;
         let mut tile = TileResult {
             sum: vec![Vec3::ZERO; n],
             luminance: vec![ShiftedSums::default(); n],
@@ -281,137 +291,153 @@ impl<T: Traverse> Context<'_, T> {
             rays: RayCounts::default(),
         };
         let mut batch = Batch {
-            rays: Vec::with_capacity(n),
-            hits: vec![None; n],
-            rngs: Vec::with_capacity(n),
-            wavelength_strata: Vec::with_capacity(n),
+            wave: Vec::with_capacity(m),
+            rays: Vec::with_capacity(m),
+            hits: vec![None; m],
+            reflected: Vec::with_capacity(m),
+            refracted: Vec::with_capacity(m),
             media: match &self.media_table {
                 Some(table) => PathMedia::lazy(table),
                 None => PathMedia::fixed(self.rgb_media),
             },
-            radiance: vec![Vec4::ZERO; n],
-            wavelengths: match settings.mode {
-                Mode::Spectral => vec![Wavelengths::sample(0.0); n],
-                Mode::Rgb => Vec::new(),
-            },
+            rngs: Vec::with_capacity(m),
+            radiance: vec![Vec4::ZERO; m],
+            active: Vec::with_capacity(m),
+            wavelengths: Vec::with_capacity(if spectral { m } else { 0 }),
             lanes: match settings.mode {
-                Mode::Spectral => vec![LaneBasis::default(); n],
+                Mode::Spectral => vec![LaneBasis::default(); m],
                 Mode::Rgb => Vec::new(),
             },
-            escapes: Vec::with_capacity(2 * n),
+            escapes: Vec::with_capacity(2 * m),
         };
-        for s in samples {
-            // Camera rays of this sample index for the whole tile, traced as one batch.
-            batch.rays.clear();
-            batch.rngs.clear();
-            batch.wavelength_strata.clear();
-            let (ox, oy, size) = self.stratum(s);
-            for y in y0..y0 + th {
-                for x in x0..x0 + tw {
-                    let pixel = y as u64 * w as u64 + x as u64;
+        let strata: Vec<(f32, f32, f32)> = samples.clone().map(|s| self.stratum(s)).collect();
+        for y in y0..y0 + th {
+            for x in x0..x0 + tw {
+                let pixel = y as u64 * w as u64 + x as u64;
+                let key = crate::rng::mix64(pixel ^ settings.seed.rotate_left(32)) as u32;
+                for (s, &(ox, oy, size)) in samples.clone().zip(&strata) {
+                    let k = batch.rays.len();
                     let mut rng = Rng::for_sample(settings.seed, pixel, s as u64);
                     let (jx, jy) = rng.uniform2();
                     let (fx, fy) = (x as f32 + ox + jx * size, y as f32 + oy + jy * size);
-                    batch.rays.push(self.raygen.ray(fx, fy));
-                    batch.rngs.push(rng);
-                    if settings.mode == Mode::Spectral {
-                        let key = crate::rng::mix64(pixel ^ settings.seed.rotate_left(32)) as u32;
+                    let ray = self.raygen.ray(fx, fy);
+                    batch.rays.push(ray);
+                    batch.wave.push(Segment::camera(k as u32, ray));
+                    if spectral {
+                        // Hero wavelength stratified over the pixel's samples, in a per-pixel
+                        // random order of the strata (independent of the film stratum).
+                        let stratum = crate::rng::permute(s, settings.spp, key);
+                        let u = (stratum as f32 + rng.uniform()) / settings.spp as f32;
+                        let wl = Wavelengths::sample_visible(u);
+                        // Built in its slot of the batch (no copy of its 160 bytes).
+                        batch.lanes[k].set(&wl);
+                        batch.wavelengths.push(wl);
+                        batch.active.push(Vec4::ONE);
+                    } else {
                         batch
-                            .wavelength_strata
-                            .push(crate::rng::permute(s, settings.spp, key));
+                            .active
+                            .push(PathTracer::<T>::initial_lanes(&Colour::Rgb));
                     }
+                    batch.rngs.push(rng);
                 }
             }
-            self.accel.intersect_many(&batch.rays, &mut batch.hits);
-            tile.rays.camera += n as u64;
-            batch.escapes.clear();
-            for k in 0..n {
-                batch.radiance[k] = self.sample(&mut batch, k, &mut tile.rays);
+        }
+        tile.rays.camera += m as u64;
+        while !batch.wave.is_empty() {
+            let len = batch.wave.len();
+            if batch.hits.len() < len {
+                // Split paths: a wave may hold more rays than the pass has paths.
+                batch.hits.resize(len, None);
             }
-            // The environment's share, four escapes at a time.
-            let env = &self.scene.environment;
-            for chunk in batch.escapes.chunks(4) {
-                let mut dirs = [Vec3::Z; 4];
-                for (d, e) in dirs.iter_mut().zip(chunk) {
-                    *d = e.dir;
-                }
-                let rgb = env.radiance4(dirs);
-                for (e, rgb) in chunk.iter().zip(rgb) {
-                    let l = match settings.mode {
-                        Mode::Rgb => Vec4::from((rgb, 0.0)),
-                        Mode::Spectral => batch.lanes[e.path as usize].illuminant(rgb),
-                    };
-                    batch.radiance[e.path as usize] += e.weight * l;
-                }
+            self.accel
+                .intersect_many(&batch.rays, &mut batch.hits[..len]);
+            self.shade_wave(&mut batch, &mut tile.rays);
+            // The next wave: reflections, then refractions.
+            batch.wave.clear();
+            batch.wave.append(&mut batch.reflected);
+            batch.wave.append(&mut batch.refracted);
+            batch.rays.clear();
+            batch.rays.extend(batch.wave.iter().map(|s| s.ray));
+        }
+        // The environment's share, four escapes at a time.
+        let env = &self.scene.environment;
+        for chunk in batch.escapes.chunks(4) {
+            let mut dirs = [Vec3::Z; 4];
+            for (d, e) in dirs.iter_mut().zip(chunk) {
+                *d = e.dir;
             }
-            for k in 0..n {
-                let l = batch.radiance[k];
-                let rgb = match settings.mode {
-                    Mode::Rgb => l.truncate(),
-                    Mode::Spectral => spectrum::xyz_to_linear_srgb(
-                        batch.lanes[k].to_xyz(l, &batch.wavelengths[k]),
-                    ),
+            let rgb = env.radiance4(dirs);
+            for (e, rgb) in chunk.iter().zip(rgb) {
+                let l = match settings.mode {
+                    Mode::Rgb => Vec4::from((rgb, 0.0)),
+                    Mode::Spectral => batch.lanes[e.path as usize].illuminant(rgb),
                 };
-                if rgb.is_finite() {
-                    tile.sum[k] += rgb;
-                    tile.luminance[k].add(LUMINANCE.dot(rgb) as f64);
-                    tile.channels[k].add(rgb.as_dvec3());
-                } else {
-                    tile.rays.non_finite += 1;
+                batch.radiance[e.path as usize] += e.weight * l;
+            }
+        }
+        // Each pixel adds its samples in sample order.
+        for k in 0..m {
+            let l = batch.radiance[k];
+            let rgb = match settings.mode {
+                Mode::Rgb => l.truncate(),
+                Mode::Spectral => {
+                    spectrum::xyz_to_linear_srgb(batch.lanes[k].to_xyz(l, &batch.wavelengths[k]))
                 }
+            };
+            let px = k / spp;
+            if rgb.is_finite() {
+                tile.sum[px] += rgb;
+                tile.luminance[px].add(LUMINANCE.dot(rgb) as f64);
+                tile.channels[px].add(rgb.as_dvec3());
+            } else {
+                tile.rays.non_finite += 1;
             }
         }
         tile
     }
 
-    /// The radiance (lanes) of camera sample `k` of the batch, but for what its escaping rays
-    /// bring from the environment (recorded in `batch.escapes`). In spectral mode it also
-    /// records the path's wavelengths and lane basis (`batch.wavelengths[k]`, `batch.lanes[k]`).
-    fn sample(&self, batch: &mut Batch<'_>, k: usize, counts: &mut RayCounts) -> Vec4 {
+    /// Shades every segment of the batch's current wave (its hits traced), adding what each
+    /// vertex emits to its path's radiance and queuing the next wave.
+    fn shade_wave(&self, batch: &mut Batch<'_>, counts: &mut RayCounts) {
         let settings = self.settings;
-        let ray = batch.rays[k];
-        let hit = batch.hits[k];
-        let rng = &mut batch.rngs[k];
-        match settings.mode {
-            Mode::Rgb => {
-                let mut tracer = PathTracer::new(
-                    self.scene,
-                    self.accel,
-                    &mut batch.media,
-                    Colour::Rgb,
-                    settings,
-                    self.offset_floor,
-                    counts,
-                    rng,
-                    &mut batch.escapes,
-                    k as u32,
-                );
-                tracer.li_hit(ray, hit, 0, MediaStack::default(), Vec4::ONE)
-            }
-            Mode::Spectral => {
-                // Hero wavelength stratified over the pixel's samples, in a per-pixel random
-                // order of the strata (independent of the film position's stratum).
-                let stratum = batch.wavelength_strata[k];
-                let u = (stratum as f32 + rng.uniform()) / settings.spp as f32;
-                let wl = Wavelengths::sample_visible(u);
-                batch.media.start_path(wl.lambda());
-                // Built in its slot of the batch (no copy of its 160 bytes).
-                batch.lanes[k].set(&wl);
-                let mut tracer = PathTracer::new(
-                    self.scene,
-                    self.accel,
-                    &mut batch.media,
-                    Colour::Spectral(&batch.lanes[k], wl),
-                    settings,
-                    self.offset_floor,
-                    counts,
-                    rng,
-                    &mut batch.escapes,
-                    k as u32,
-                );
-                let l = tracer.li_hit(ray, hit, 0, MediaStack::default(), Vec4::ONE);
-                batch.wavelengths[k] = tracer.wavelengths().unwrap_or(wl);
-                l
+        let mut current = u32::MAX;
+        for (seg, hit) in batch.wave.iter().zip(&batch.hits) {
+            let k = seg.path as usize;
+            let colour = match settings.mode {
+                Mode::Rgb => Colour::Rgb,
+                Mode::Spectral => {
+                    if seg.path != current {
+                        // The lazily evaluated media belong to one path at a time.
+                        batch.media.start_path(batch.wavelengths[k].lambda());
+                        current = seg.path;
+                    }
+                    Colour::Spectral(&batch.lanes[k], batch.wavelengths[k])
+                }
+            };
+            let out = WaveOut {
+                escapes: &mut batch.escapes,
+                reflected: &mut batch.reflected,
+                refracted: &mut batch.refracted,
+            };
+            let mut tracer = PathTracer::new(
+                self.scene,
+                self.accel,
+                &mut batch.media,
+                colour,
+                batch.active[k],
+                settings,
+                self.offset_floor,
+                counts,
+                &mut batch.rngs[k],
+                out,
+                seg.path,
+            );
+            let l = tracer.shade(seg, *hit);
+            let (wl, active) = tracer.finish();
+            batch.radiance[k] += l;
+            batch.active[k] = active;
+            if let Some(wl) = wl {
+                batch.wavelengths[k] = wl;
             }
         }
     }

@@ -9,6 +9,13 @@
 //! arrives from the environment is not looked up here: escaping rays are recorded
 //! ([`Escape`]) and looked up per batch of paths by the render loop.
 //!
+//! Paths are traced as a *wavefront*: the render loop traces a whole wave of rays (first the
+//! camera rays of a tile pass, then every continuation ray they spawned) with one
+//! [`Traverse::intersect_many`] call — packets on Embree — and shades each hit with
+//! [`PathTracer::shade`], which adds what the vertex emits to the path's radiance and queues
+//! the path's next rays ([`Segment`]s, carrying their full throughput from the camera) for the
+//! next wave. A split dielectric queues both branches, so splitting needs no recursion.
+//!
 //! Depth counts bounces: the camera ray has depth 0 and the rays leaving the `d`-th surface hit
 //! depth `d + 1`. At a hit of depth `d`:
 //! * `d < split`: **splitting** — a dielectric follows both reflection and refraction, weighted
@@ -294,14 +301,54 @@ pub struct PathTracer<'a, 'm, T: Traverse> {
     offset_floor: f32,
     counts: &'a mut RayCounts,
     rng: &'a mut Rng,
-    /// Where rays escaping to the environment are recorded, and this path's index there.
-    escapes: &'a mut Vec<Escape>,
+    /// Where escaping rays and the next wave's rays go.
+    out: WaveOut<'a>,
+    /// This path's index in the batch.
     path: u32,
+}
+
+/// A ray of a path waiting in a wave: traced with the rest of the wave, then shaded
+/// ([`PathTracer::shade`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Segment {
+    /// The path's index in the batch.
+    pub path: u32,
+    pub ray: Ray,
+    /// Bounces before this ray (0 for a camera ray).
+    pub depth: u32,
+    /// The media the ray travels in.
+    pub stack: MediaStack,
+    /// The throughput from the camera to the ray's origin (lanes).
+    pub weight: Vec4,
+}
+
+impl Segment {
+    /// The camera ray of path `path`.
+    pub fn camera(path: u32, ray: Ray) -> Self {
+        Segment {
+            path,
+            ray,
+            depth: 0,
+            stack: MediaStack::default(),
+            weight: Vec4::ONE,
+        }
+    }
+}
+
+/// Where a shading step puts what it produces: the escaping rays, and the next wave's
+/// reflected and refracted rays — kept apart, so that the next wave lists the reflections
+/// first, then the refractions, each in the order of this wave. Over the waves this sorts the
+/// rays by their path's sequence of events, and neighbouring rays in a wave (the samples of one
+/// pixel that took the same turns) travel alike: coherent packets.
+pub struct WaveOut<'a> {
+    pub escapes: &'a mut Vec<Escape>,
+    pub reflected: &'a mut Vec<Segment>,
+    pub refracted: &'a mut Vec<Segment>,
 }
 
 /// A ray of path `path` that escaped to the environment with throughput `weight` (the active
 /// lanes only): its radiance is `weight × environment(dir)`, looked up later for a whole batch
-/// of paths at once ([`PathTracer::li_hit`] does not) — independent lookups, whose cache misses
+/// of paths at once ([`PathTracer::shade`] does not) — independent lookups, whose cache misses
 /// the processor overlaps instead of waiting for each in turn.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Escape {
@@ -373,24 +420,31 @@ pub fn cosine_hemisphere(n: Vec3, u1: f32, u2: f32) -> Vec3 {
 }
 
 impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
-    /// A tracer for one pixel sample.
+    /// The lanes that carry radiance at the start of a path in `colour`'s mode.
+    pub fn initial_lanes(colour: &Colour<'_>) -> Vec4 {
+        match colour {
+            Colour::Rgb => Vec4::new(1.0, 1.0, 1.0, 0.0),
+            Colour::Spectral(..) => Vec4::ONE,
+        }
+    }
+
+    /// A tracer for one shading step of path `path`, whose state is `colour` (its
+    /// wavelengths), `active` (its lanes that carry radiance) and `rng`; read the state back
+    /// with [`finish`](Self::finish).
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         scene: &'a Scene,
         accel: &'a T,
         media: &'a mut PathMedia<'m>,
         colour: Colour<'a>,
+        active: Vec4,
         settings: &RenderSettings,
         offset_floor: f32,
         counts: &'a mut RayCounts,
         rng: &'a mut Rng,
-        escapes: &'a mut Vec<Escape>,
+        out: WaveOut<'a>,
         path: u32,
     ) -> Self {
-        let active = match colour {
-            Colour::Rgb => Vec4::new(1.0, 1.0, 1.0, 0.0),
-            Colour::Spectral(..) => Vec4::ONE,
-        };
         PathTracer {
             scene,
             accel,
@@ -403,17 +457,19 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
             offset_floor,
             counts,
             rng,
-            escapes,
+            out,
             path,
         }
     }
 
-    /// The path's wavelengths (spectral mode), with the pdfs as termination left them.
-    pub fn wavelengths(&self) -> Option<Wavelengths> {
-        match self.colour {
+    /// The path's state after the step: its wavelengths (spectral mode; the pdfs as
+    /// termination left them) and its active lanes.
+    pub fn finish(&self) -> (Option<Wavelengths>, Vec4) {
+        let wl = match self.colour {
             Colour::Rgb => None,
             Colour::Spectral(_, wl) => Some(wl),
-        }
+        };
+        (wl, self.active)
     }
 
     /// Illuminant-type RGB (environment, emission, lights) as lane values.
@@ -440,111 +496,102 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         (v * self.active).element_sum() / self.active.element_sum()
     }
 
-    /// Radiance arriving along a continuation ray (traced here).
-    fn li(&mut self, ray: Ray, depth: u32, stack: MediaStack, kind: RayKind, prefix: Vec4) -> Vec4 {
-        self.count(kind);
-        let hit = self.accel.intersect(&ray);
-        self.li_hit(ray, hit, depth, stack, prefix)
-    }
-
+    /// Queues a continuation ray of this path for the next wave.
     #[inline]
-    fn count(&mut self, kind: RayKind) {
+    fn push(&mut self, kind: RayKind, seg: Segment) {
         match kind {
-            RayKind::Reflection => self.counts.reflection += 1,
-            RayKind::Refraction => self.counts.refraction += 1,
+            RayKind::Reflection => {
+                self.counts.reflection += 1;
+                self.out.reflected.push(seg);
+            }
+            RayKind::Refraction => {
+                self.counts.refraction += 1;
+                self.out.refracted.push(seg);
+            }
         }
     }
 
-    /// Radiance arriving along `ray` whose closest hit is `hit` (lanes), for a path of
-    /// `depth` bounces inside the media `stack` — all but the environment's share, which goes
-    /// to the escapes list (see [`Escape`]) weighted by the full throughput from the camera:
-    /// `prefix` (the throughput up to `ray`; ONE for a camera ray) times the path's own.
-    ///
-    /// A path that continues in one direction is followed in a loop (any `max_depth` is
-    /// safe); only splitting recurses, at most `split` levels deep.
-    pub fn li_hit(
-        &mut self,
-        mut ray: Ray,
-        mut hit: Option<Hit>,
-        mut depth: u32,
-        mut stack: MediaStack,
-        prefix: Vec4,
-    ) -> Vec4 {
-        let mut total = Vec4::ZERO;
-        let mut beta = Vec4::ONE;
-        loop {
-            let (absorbing, sigma_a) = {
-                let m = self.media.get(stack.current());
-                (m.absorbing, m.sigma_a)
-            };
-            let Some(h) = hit else {
-                // Escaping to the environment: through an absorbing medium nothing arrives.
-                if !absorbing {
-                    self.escapes.push(Escape {
-                        path: self.path,
-                        weight: prefix * beta * self.active,
-                        dir: ray.dir,
-                    });
-                }
-                return total;
-            };
-            let sh = self.scene.shading(&ray, &h);
-            if absorbing {
-                // Beer–Lambert over the segment just travelled: Tr = exp(−σa d).
-                let d = h.t * ray.dir.length();
-                let tr = Vec4::from_array(
-                    sigma_a
-                        .to_array()
-                        .map(|s| optics::beer_lambert(s as f64, d as f64) as f32),
-                );
-                if depth >= self.split && self.roulette {
-                    // Survive with p = the luminance of Tr (RGB) or its lane mean (spectral).
-                    let p = match self.colour {
-                        Colour::Rgb => LUMINANCE.dot(tr.truncate()),
-                        Colour::Spectral(..) => self.mean_active(tr),
-                    }
-                    .clamp(0.0, 1.0);
-                    if p <= 0.0 || self.rng.uniform() >= p {
-                        return total;
-                    }
-                    beta *= tr / p;
-                } else {
-                    beta *= tr;
-                }
+    /// Shades `seg`, whose closest hit is `hit`: returns the radiance the vertex adds to the
+    /// path (emission, direct sunlight), weighted by the segment's throughput from the camera;
+    /// records an escape if the ray left the scene (see [`Escape`]); queues the path's next
+    /// rays (one, or both branches of a split dielectric) in the [`WaveOut`].
+    pub fn shade(&mut self, seg: &Segment, hit: Option<Hit>) -> Vec4 {
+        let (ray, depth, stack) = (seg.ray, seg.depth, seg.stack);
+        let mut beta = seg.weight;
+        let (absorbing, sigma_a) = {
+            let m = self.media.get(stack.current());
+            (m.absorbing, m.sigma_a)
+        };
+        let Some(h) = hit else {
+            // Escaping to the environment: through an absorbing medium nothing arrives.
+            if !absorbing {
+                self.out.escapes.push(Escape {
+                    path: self.path,
+                    weight: beta * self.active,
+                    dir: ray.dir,
+                });
             }
-            let material = &self.scene.materials[sh.material as usize];
-            if material.ke != Vec3::ZERO {
-                total += beta * self.illuminant(material.ke) * self.active;
-            }
-            if depth >= self.max_depth || (!self.roulette && depth >= self.split) {
-                return total;
-            }
-            let event = match material.surface {
-                Surface::Diffuse => self.diffuse(&ray, &sh, material.kd, depth, stack),
-                Surface::Mirror => {
-                    let dir = reflect_off(-ray.dir, &sh);
-                    let ks = self.albedo(material.ks);
-                    self.continue_with(ks, &sh, dir, depth, stack)
+            return Vec4::ZERO;
+        };
+        let sh = self.scene.shading(&ray, &h);
+        if absorbing {
+            // Beer–Lambert over the segment just travelled: Tr = exp(−σa d).
+            let d = h.t * ray.dir.length();
+            let tr = Vec4::from_array(
+                sigma_a
+                    .to_array()
+                    .map(|s| optics::beer_lambert(s as f64, d as f64) as f32),
+            );
+            if depth >= self.split && self.roulette {
+                // Survive with p = the luminance of Tr (RGB) or its lane mean (spectral).
+                let p = match self.colour {
+                    Colour::Rgb => LUMINANCE.dot(tr.truncate()),
+                    Colour::Spectral(..) => self.mean_active(tr),
                 }
-                Surface::Metal => self.metal(&ray, &sh, depth, stack),
-                Surface::Dielectric | Surface::AbsorbingDielectric => {
-                    self.dielectric(&ray, &sh, depth, stack, prefix * beta)
+                .clamp(0.0, 1.0);
+                if p <= 0.0 || self.rng.uniform() >= p {
+                    return Vec4::ZERO;
                 }
-            };
-            total += beta * event.radiance;
-            let Some(next) = event.next else {
-                return total;
-            };
-            beta *= next.weight;
-            if beta == Vec4::ZERO {
-                return total;
+                beta *= tr / p;
+            } else {
+                beta *= tr;
             }
-            self.count(next.kind);
-            ray = next.ray;
-            hit = self.accel.intersect(&ray);
-            stack = next.stack;
-            depth += 1;
         }
+        let material = &self.scene.materials[sh.material as usize];
+        let mut total = Vec4::ZERO;
+        if material.ke != Vec3::ZERO {
+            total += beta * self.illuminant(material.ke) * self.active;
+        }
+        if depth >= self.max_depth || (!self.roulette && depth >= self.split) {
+            return total;
+        }
+        let event = match material.surface {
+            Surface::Diffuse => self.diffuse(&ray, &sh, material.kd, depth, stack),
+            Surface::Mirror => {
+                let dir = reflect_off(-ray.dir, &sh);
+                let ks = self.albedo(material.ks);
+                self.continue_with(ks, &sh, dir, depth, stack)
+            }
+            Surface::Metal => self.metal(&ray, &sh, depth, stack),
+            Surface::Dielectric | Surface::AbsorbingDielectric => {
+                self.dielectric(&ray, &sh, depth, stack, beta)
+            }
+        };
+        total += beta * event.radiance;
+        if let Some(next) = event.next {
+            let weight = beta * next.weight;
+            if weight != Vec4::ZERO {
+                let seg = Segment {
+                    path: self.path,
+                    ray: next.ray,
+                    depth: depth + 1,
+                    stack: next.stack,
+                    weight,
+                };
+                self.push(next.kind, seg);
+            }
+        }
+        total
     }
 
     /// Follows a single direction with reflectance `albedo`: weighted by it before the split
@@ -651,15 +698,15 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
 
     /// A dielectric interface: Fresnel reflection and refraction between the media on its
     /// two sides, radiance scaled by (n_i/n_t)² on refraction.
-    /// `prefix` is the throughput from the camera to this vertex (for the escapes of split
-    /// branches).
+    /// `beta` is the throughput from the camera to this vertex: split branches are queued
+    /// with it (times their own weights).
     fn dielectric(
         &mut self,
         ray: &Ray,
         sh: &SurfaceHit,
         depth: u32,
         stack: MediaStack,
-        prefix: Vec4,
+        beta: Vec4,
     ) -> Event {
         let material = &self.scene.materials[sh.material as usize];
         let entering = ray.dir.dot(sh.ng) < 0.0;
@@ -725,22 +772,27 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         let reflected = spawn(sh.p, sh.ng, optics::reflect(wo, n), self.offset_floor);
         if depth < self.split {
             // Splitting: L = R·L_r + (n_i/n_t)²·T·L_t, both branches traced.
-            let mut l = Vec4::ZERO;
+            let path = self.path;
+            let branch = |ray, stack, weight| Segment {
+                path,
+                ray,
+                depth: depth + 1,
+                stack,
+                weight,
+            };
             if r.max_element() > 0.0 {
-                let (kind, w) = (RayKind::Reflection, r);
-                l += w * self.li(reflected, depth + 1, stack, kind, prefix * w);
+                self.push(RayKind::Reflection, branch(reflected, stack, beta * r));
             }
             if let Some(dir) = refracted {
                 if t.max_element() > 0.0 {
                     let tr = spawn(sh.p, sh.ng, dir, self.offset_floor);
-                    let (kind, w) = (RayKind::Refraction, t * scale);
-                    l += w * self.li(tr, depth + 1, next_stack, kind, prefix * w);
+                    self.push(
+                        RayKind::Refraction,
+                        branch(tr, next_stack, beta * t * scale),
+                    );
                 }
             }
-            return Event {
-                radiance: l,
-                next: None,
-            };
+            return Event::STOP;
         }
         // Russian roulette: reflect with probability p = R (mean over the lanes), else refract.
         let p = self.mean_active(r).clamp(0.0, 1.0);
@@ -756,8 +808,8 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
     }
 }
 
-/// What a surface interaction gives: radiance it adds at this vertex (direct light, or the
-/// traced branches of a split), and the one ray the path continues along, if any.
+/// What a surface interaction gives: radiance it adds at this vertex (direct light), and the
+/// one ray the path continues along, if any (a split queues its branches itself).
 struct Event {
     radiance: Vec4,
     next: Option<Continuation>,

@@ -129,10 +129,20 @@ impl Traverse for EmbreeAccel {
         query::occluded1(&self.scene, ray)
     }
 
+    /// Packets of [`packet_size`](Self::packet_size) where the rays are
+    /// [`coherent`](super::coherent), single rays elsewhere.
     fn intersect_many(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
-        match self.packet {
-            Some(packet) => self.intersect_many_with(packet, rays, hits),
-            None => {
+        let Some(packet) = self.packet else {
+            for (ray, hit) in rays.iter().zip(hits.iter_mut()) {
+                *hit = self.intersect(ray);
+            }
+            return;
+        };
+        let n = packet as usize;
+        for (rays, hits) in rays.chunks(n).zip(hits.chunks_mut(n)) {
+            if super::coherent(rays) {
+                self.intersect_many_with(packet, rays, hits);
+            } else {
                 for (ray, hit) in rays.iter().zip(hits.iter_mut()) {
                     *hit = self.intersect(ray);
                 }
