@@ -1,7 +1,7 @@
 //! The pinhole camera.
 
 use crate::accel::Ray;
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 
 /// A pinhole camera: eye position, look-at target, up vector and vertical field of view.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -149,6 +149,21 @@ impl RayGen {
         Ray::new(self.origin, d)
     }
 
+    /// [`ray`](Self::ray) for four film positions at once, the normalisation in SIMD (one
+    /// square root and one division for the four).
+    #[inline]
+    pub fn rays4(&self, x: Vec4, y: Vec4) -> [Ray; 4] {
+        let axis = |c: usize| Vec4::splat(self.corner[c]) + x * self.dx[c] + y * self.dy[c];
+        let (dx, dy, dz) = (axis(0), axis(1), axis(2));
+        let inv = Vec4::ONE / (dx * dx + dy * dy + dz * dz).sqrt();
+        let (dx, dy, dz) = (
+            (dx * inv).to_array(),
+            (dy * inv).to_array(),
+            (dz * inv).to_array(),
+        );
+        std::array::from_fn(|l| Ray::new(self.origin, Vec3::new(dx[l], dy[l], dz[l])))
+    }
+
     /// The camera's viewing direction.
     pub fn forward(&self) -> Vec3 {
         self.forward
@@ -158,6 +173,30 @@ impl RayGen {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn four_rays_at_once_equal_single_rays() {
+        let cam = Camera {
+            origin: Vec3::new(1.0, 2.0, 5.0),
+            target: Vec3::new(0.0, 0.5, 0.0),
+            up: Vec3::Y,
+            fov_deg: 40.0,
+        };
+        let g = cam.rays(640, 480);
+        let (x, y) = (
+            Vec4::new(0.0, 17.25, 320.5, 640.0),
+            Vec4::new(0.0, 400.75, 240.5, 480.0),
+        );
+        let four = g.rays4(x, y);
+        for l in 0..4 {
+            let one = g.ray(x[l], y[l]);
+            assert_eq!(four[l].origin, one.origin);
+            assert!(
+                four[l].dir.abs_diff_eq(one.dir, 1e-6),
+                "{l}: {four:?} vs {one:?}"
+            );
+        }
+    }
 
     #[test]
     fn centre_ray_looks_at_target_and_corners_span_fov() {

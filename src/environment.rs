@@ -437,6 +437,9 @@ impl Default for Environment {
     }
 }
 
+/// Directions per block of [`Environment::radiance_many`].
+pub const LOOKUP_BLOCK: usize = 64;
+
 /// An image environment: the image, its mapping and orientation, and its sampling tables.
 #[derive(Debug, Clone)]
 pub struct EnvMap {
@@ -529,27 +532,60 @@ impl Environment {
     /// [`radiance`](Self::radiance) of four directions at once: lat-long maps compute the
     /// four (u, v) in SIMD; the result equals four `radiance` calls up to f32 rounding.
     pub fn radiance4(&self, dirs: [Vec3; 4]) -> [Vec3; 4] {
+        let mut out = [Vec3::ZERO; 4];
+        self.radiance_many(&dirs, &mut out);
+        out
+    }
+
+    /// [`radiance`](Self::radiance) of every direction of `dirs` into `out` (of the same
+    /// length). Lat-long maps work in blocks of [`LOOKUP_BLOCK`]: first the texel positions
+    /// of the whole block, four at a time in SIMD, then its bilinear lookups — independent
+    /// loads, so that the processor overlaps their cache misses (the texels of a large map are
+    /// rarely in cache for scattered directions). The result equals `radiance` up to f32
+    /// rounding.
+    pub fn radiance_many(&self, dirs: &[Vec3], out: &mut [Vec3]) {
+        assert_eq!(dirs.len(), out.len(), "one output per direction");
         let map = match self {
-            Environment::Constant(c) => return [*c; 4],
+            Environment::Constant(c) => return out.fill(*c),
             Environment::Map(map) if map.mapping == Mapping::LatLong => map,
-            Environment::Map(_) => return dirs.map(|d| self.radiance(d)),
-        };
-        let valid = dirs.map(|d| d.is_finite() && d != Vec3::ZERO);
-        let local = dirs.map(|d| map.world_to_local(d));
-        let x = Vec4::from_array(local.map(|d| d.x));
-        let y = Vec4::from_array(local.map(|d| d.y));
-        let z = Vec4::from_array(local.map(|d| d.z));
-        let (u, v) = latlong::dir_to_uv4(x, y, z);
-        let image = &map.image;
-        let px = (u * image.size.x - 0.5).to_array();
-        let py = (v * image.size.y - 0.5).to_array();
-        std::array::from_fn(|l| {
-            if valid[l] {
-                map.intensity * image.bilinear_texels(Vec2::new(px[l], py[l]), true)
-            } else {
-                Vec3::ZERO
+            Environment::Map(_) => {
+                for (d, o) in dirs.iter().zip(out.iter_mut()) {
+                    *o = self.radiance(*d);
+                }
+                return;
             }
-        })
+        };
+        let image = &map.image;
+        for (dirs, out) in dirs.chunks(LOOKUP_BLOCK).zip(out.chunks_mut(LOOKUP_BLOCK)) {
+            // Texel coordinates, NaN for invalid directions.
+            let mut p = [Vec2::ZERO; LOOKUP_BLOCK];
+            for (dirs, p) in dirs.chunks(4).zip(p.chunks_mut(4)) {
+                let mut d4 = [Vec3::Z; 4];
+                d4[..dirs.len()].copy_from_slice(dirs);
+                let valid = d4.map(|d| d.is_finite() && d != Vec3::ZERO);
+                let local = d4.map(|d| map.world_to_local(d));
+                let x = Vec4::from_array(local.map(|d| d.x));
+                let y = Vec4::from_array(local.map(|d| d.y));
+                let z = Vec4::from_array(local.map(|d| d.z));
+                let (u, v) = latlong::dir_to_uv4(x, y, z);
+                let px = (u * image.size.x - 0.5).to_array();
+                let py = (v * image.size.y - 0.5).to_array();
+                for (l, p) in p.iter_mut().enumerate() {
+                    *p = if valid[l] {
+                        Vec2::new(px[l], py[l])
+                    } else {
+                        Vec2::NAN
+                    };
+                }
+            }
+            for (p, o) in p.iter().zip(out.iter_mut()) {
+                *o = if p.x.is_nan() {
+                    Vec3::ZERO
+                } else {
+                    map.intensity * image.bilinear_texels(*p, true)
+                };
+            }
+        }
     }
 
     /// Draws a direction with density roughly proportional to the radiance from two uniform
@@ -1080,6 +1116,42 @@ mod tests {
         }
         let c = Environment::constant(Vec3::splat(0.5));
         assert_eq!(c.radiance4([Vec3::X; 4]), [Vec3::splat(0.5); 4]);
+    }
+
+    /// Lookups of any number of directions (several blocks, a partial last group of four)
+    /// equal single lookups.
+    #[test]
+    fn radiance_many_equals_radiance() {
+        let image = EnvImage::from_fn(64, 32, |x, y| {
+            Vec3::new(x as f32, y as f32, ((x * 7 + y * 3) % 5) as f32)
+        })
+        .unwrap();
+        let mut rng = TestRng(4);
+        let env = map(image, Mapping::LatLong, 31.0);
+        for n in [
+            0,
+            1,
+            3,
+            4,
+            5,
+            LOOKUP_BLOCK - 1,
+            LOOKUP_BLOCK,
+            2 * LOOKUP_BLOCK + 3,
+        ] {
+            let mut dirs: Vec<Vec3> = (0..n).map(|_| rng.dir()).collect();
+            if n > 2 {
+                dirs[2] = Vec3::ZERO;
+            }
+            let mut out = vec![Vec3::ONE; n];
+            env.radiance_many(&dirs, &mut out);
+            for (d, got) in dirs.iter().zip(&out) {
+                let want = env.radiance(*d);
+                assert!(
+                    (*got - want).abs().max_element() <= 1e-4 * (1.0 + want.max_element()),
+                    "{n} {d}: {got} vs {want}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -74,6 +74,14 @@ pub struct RenderControl<'a> {
     pub progress: &'a (dyn Fn(u64) + Sync),
 }
 
+/// Pixels whose samples of a pass are traced together as one wavefront: 2 rows of a tile
+/// (with [`PASS_SPP`] samples, 256 paths), so that a batch's working set stays in the
+/// core's cache.
+pub const BATCH_PIXELS: usize = 32;
+
+/// The most samples per pixel a pass may have ([`PASS_SPP`] rounded up to a multiple of 4).
+const MAX_PASS_SPP: usize = (PASS_SPP as usize).div_ceil(4) * 4;
+
 /// Samples per pixel rendered in one pass over the image. Interrupts take effect at the next
 /// tile of a pass, so this bounds how long a Ctrl-C waits; every pixel sample keeps its own
 /// random numbers, so the pass size does not change the image.
@@ -149,8 +157,11 @@ struct Batch<'m> {
     active: Vec<Vec4>,
     wavelengths: Vec<Wavelengths>,
     lanes: Vec<LaneBasis>,
-    /// The batch's rays that escaped to the environment, looked up together at its end.
+    /// The batch's rays that escaped to the environment, looked up together at its end
+    /// (their directions and radiance in the two scratch buffers).
     escapes: Vec<Escape>,
+    escape_dirs: Vec<Vec3>,
+    escape_rgb: Vec<Vec3>,
 }
 
 /// Renders `scene` with backend `accel`.
@@ -161,8 +172,8 @@ struct Batch<'m> {
 /// the rays they spawned, wave after wave, each wave with one
 /// [`Traverse::intersect_many`] call (packets of 16 on Embree: the samples of one pixel that
 /// took the same turns travel alike); at the end the rays that escaped to the environment are
-/// looked up together, four at a time
-/// ([`crate::environment::Environment::radiance4`]). Every pixel sample draws
+/// looked up together
+/// ([`crate::environment::Environment::radiance_many`]). Every pixel sample draws
 /// from its own generator keyed by (seed, pixel, sample) and pixels add their samples in
 /// sample order, so the image is bit-identical for any number of threads.
 pub fn render<T: Traverse>(
@@ -277,19 +288,18 @@ impl<T: Traverse> Context<'_, T> {
 
     fn render_tile(&self, x0: u32, y0: u32, samples: std::ops::Range<u32>) -> TileResult {
         let settings = self.settings;
-        let spectral = settings.mode == Mode::Spectral;
         let w = settings.width;
         let (tw, th) = (TILE.min(w - x0), TILE.min(settings.height - y0));
         let n = (tw * th) as usize;
         let spp = samples.len();
-        // The pass's paths, pixel-major: path k is sample k % spp of pixel k / spp.
-        let m = n * spp;
         let mut tile = TileResult {
             sum: vec![Vec3::ZERO; n],
             luminance: vec![ShiftedSums::default(); n],
             channels: vec![ShiftedSums::default(); n],
             rays: RayCounts::default(),
         };
+        // A batch: the pass's samples of up to `BATCH_PIXELS` pixels of the tile.
+        let m = BATCH_PIXELS.min(n) * spp;
         let mut batch = Batch {
             wave: Vec::with_capacity(m),
             rays: Vec::with_capacity(m),
@@ -301,57 +311,120 @@ impl<T: Traverse> Context<'_, T> {
                 None => PathMedia::fixed(self.rgb_media),
             },
             rngs: Vec::with_capacity(m),
-            radiance: vec![Vec4::ZERO; m],
+            radiance: Vec::with_capacity(m),
             active: Vec::with_capacity(m),
-            wavelengths: Vec::with_capacity(if spectral { m } else { 0 }),
+            wavelengths: Vec::with_capacity(m),
             lanes: match settings.mode {
                 Mode::Spectral => vec![LaneBasis::default(); m],
                 Mode::Rgb => Vec::new(),
             },
             escapes: Vec::with_capacity(2 * m),
+            escape_dirs: Vec::with_capacity(2 * m),
+            escape_rgb: Vec::with_capacity(2 * m),
         };
         let strata: Vec<(f32, f32, f32)> = samples.clone().map(|s| self.stratum(s)).collect();
-        for y in y0..y0 + th {
-            for x in x0..x0 + tw {
-                let pixel = y as u64 * w as u64 + x as u64;
-                let key = crate::rng::mix64(pixel ^ settings.seed.rotate_left(32)) as u32;
-                for (s, &(ox, oy, size)) in samples.clone().zip(&strata) {
-                    let k = batch.rays.len();
-                    let mut rng = Rng::for_sample(settings.seed, pixel, s as u64);
-                    let (jx, jy) = rng.uniform2();
-                    let (fx, fy) = (x as f32 + ox + jx * size, y as f32 + oy + jy * size);
-                    let ray = self.raygen.ray(fx, fy);
-                    batch.rays.push(ray);
-                    batch.wave.push(Segment::camera(k as u32, ray));
-                    if spectral {
-                        // Hero wavelength stratified over the pixel's samples, in a per-pixel
-                        // random order of the strata (independent of the film stratum).
-                        let stratum = crate::rng::permute(s, settings.spp, key);
-                        let u = (stratum as f32 + rng.uniform()) / settings.spp as f32;
-                        let wl = Wavelengths::sample_visible(u);
-                        // Built in its slot of the batch (no copy of its 160 bytes).
-                        batch.lanes[k].set(&wl);
-                        batch.wavelengths.push(wl);
-                        batch.active.push(Vec4::ONE);
-                    } else {
-                        batch
-                            .active
-                            .push(PathTracer::<T>::initial_lanes(&Colour::Rgb));
-                    }
-                    batch.rngs.push(rng);
+        let pixels: Vec<(u32, u32)> = (y0..y0 + th)
+            .flat_map(|y| (x0..x0 + tw).map(move |x| (x, y)))
+            .collect();
+        for (c, chunk) in pixels.chunks(BATCH_PIXELS).enumerate() {
+            self.trace_batch(&mut batch, chunk, samples.clone(), &strata, &mut tile.rays);
+            // Each pixel adds its samples in sample order.
+            let first = c * BATCH_PIXELS;
+            for (k, l) in batch.radiance.iter().enumerate() {
+                let rgb = match settings.mode {
+                    Mode::Rgb => l.truncate(),
+                    Mode::Spectral => spectrum::xyz_to_linear_srgb(
+                        batch.lanes[k].to_xyz(*l, &batch.wavelengths[k]),
+                    ),
+                };
+                let px = first + k / spp;
+                if rgb.is_finite() {
+                    tile.sum[px] += rgb;
+                    tile.luminance[px].add(LUMINANCE.dot(rgb) as f64);
+                    tile.channels[px].add(rgb.as_dvec3());
+                } else {
+                    tile.rays.non_finite += 1;
                 }
             }
         }
-        tile.rays.camera += m as u64;
+        tile
+    }
+
+    /// Traces the paths of `samples` of `pixels` as one wavefront, leaving each path's
+    /// radiance (lanes) in `batch.radiance`, pixel-major: path k is sample k % spp of pixel
+    /// k / spp. In spectral mode `batch.wavelengths` and `batch.lanes` hold the paths'
+    /// wavelengths and lane bases.
+    fn trace_batch(
+        &self,
+        batch: &mut Batch<'_>,
+        pixels: &[(u32, u32)],
+        samples: std::ops::Range<u32>,
+        strata: &[(f32, f32, f32)],
+        counts: &mut RayCounts,
+    ) {
+        let settings = self.settings;
+        let spectral = settings.mode == Mode::Spectral;
+        let w = settings.width;
+        batch.wave.clear();
+        batch.rays.clear();
+        batch.rngs.clear();
+        batch.radiance.clear();
+        batch.active.clear();
+        batch.wavelengths.clear();
+        batch.escapes.clear();
+        for &(x, y) in pixels {
+            let pixel = y as u64 * w as u64 + x as u64;
+            let key = crate::rng::mix64(pixel ^ settings.seed.rotate_left(32)) as u32;
+            let first = batch.rays.len();
+            // Film positions and random numbers per sample, then the rays four at a time.
+            let (mut fx, mut fy) = ([0.0f32; MAX_PASS_SPP], [0.0f32; MAX_PASS_SPP]);
+            for (i, (s, &(ox, oy, size))) in samples.clone().zip(strata).enumerate() {
+                let k = first + i;
+                let mut rng = Rng::for_sample(settings.seed, pixel, s as u64);
+                let (jx, jy) = rng.uniform2();
+                (fx[i], fy[i]) = (x as f32 + ox + jx * size, y as f32 + oy + jy * size);
+                if spectral {
+                    // Hero wavelength stratified over the pixel's samples, in a per-pixel
+                    // random order of the strata (independent of the film stratum).
+                    let stratum = crate::rng::permute(s, settings.spp, key);
+                    let u = (stratum as f32 + rng.uniform()) / settings.spp as f32;
+                    let wl = Wavelengths::sample_visible(u);
+                    // Built in its slot of the batch (no copy of its 160 bytes).
+                    batch.lanes[k].set(&wl);
+                    batch.wavelengths.push(wl);
+                    batch.active.push(Vec4::ONE);
+                } else {
+                    batch
+                        .active
+                        .push(PathTracer::<T>::initial_lanes(&Colour::Rgb));
+                }
+                batch.rngs.push(rng);
+                batch.radiance.push(Vec4::ZERO);
+            }
+            let n = samples.len();
+            for i in (0..n).step_by(4) {
+                let rays = self.raygen.rays4(
+                    Vec4::from_slice(&fx[i..i + 4]),
+                    Vec4::from_slice(&fy[i..i + 4]),
+                );
+                for (j, ray) in rays.into_iter().take(n - i).enumerate() {
+                    batch.rays.push(ray);
+                    batch
+                        .wave
+                        .push(Segment::camera((first + i + j) as u32, ray));
+                }
+            }
+        }
+        counts.camera += batch.rays.len() as u64;
         while !batch.wave.is_empty() {
             let len = batch.wave.len();
             if batch.hits.len() < len {
-                // Split paths: a wave may hold more rays than the pass has paths.
+                // Split paths: a wave may hold more rays than the batch has paths.
                 batch.hits.resize(len, None);
             }
             self.accel
                 .intersect_many(&batch.rays, &mut batch.hits[..len]);
-            self.shade_wave(&mut batch, &mut tile.rays);
+            self.shade_wave(batch, counts);
             // The next wave: reflections, then refractions.
             batch.wave.clear();
             batch.wave.append(&mut batch.reflected);
@@ -359,41 +432,21 @@ impl<T: Traverse> Context<'_, T> {
             batch.rays.clear();
             batch.rays.extend(batch.wave.iter().map(|s| s.ray));
         }
-        // The environment's share, four escapes at a time.
+        // The environment's share, looked up for all escapes together.
+        batch.escape_dirs.clear();
+        batch
+            .escape_dirs
+            .extend(batch.escapes.iter().map(|e| e.dir));
+        batch.escape_rgb.resize(batch.escapes.len(), Vec3::ZERO);
         let env = &self.scene.environment;
-        for chunk in batch.escapes.chunks(4) {
-            let mut dirs = [Vec3::Z; 4];
-            for (d, e) in dirs.iter_mut().zip(chunk) {
-                *d = e.dir;
-            }
-            let rgb = env.radiance4(dirs);
-            for (e, rgb) in chunk.iter().zip(rgb) {
-                let l = match settings.mode {
-                    Mode::Rgb => Vec4::from((rgb, 0.0)),
-                    Mode::Spectral => batch.lanes[e.path as usize].illuminant(rgb),
-                };
-                batch.radiance[e.path as usize] += e.weight * l;
-            }
-        }
-        // Each pixel adds its samples in sample order.
-        for k in 0..m {
-            let l = batch.radiance[k];
-            let rgb = match settings.mode {
-                Mode::Rgb => l.truncate(),
-                Mode::Spectral => {
-                    spectrum::xyz_to_linear_srgb(batch.lanes[k].to_xyz(l, &batch.wavelengths[k]))
-                }
+        env.radiance_many(&batch.escape_dirs, &mut batch.escape_rgb);
+        for (e, &rgb) in batch.escapes.iter().zip(&batch.escape_rgb) {
+            let l = match settings.mode {
+                Mode::Rgb => Vec4::from((rgb, 0.0)),
+                Mode::Spectral => batch.lanes[e.path as usize].illuminant(rgb),
             };
-            let px = k / spp;
-            if rgb.is_finite() {
-                tile.sum[px] += rgb;
-                tile.luminance[px].add(LUMINANCE.dot(rgb) as f64);
-                tile.channels[px].add(rgb.as_dvec3());
-            } else {
-                tile.rays.non_finite += 1;
-            }
+            batch.radiance[e.path as usize] += e.weight * l;
         }
-        tile
     }
 
     /// Shades every segment of the batch's current wave (its hits traced), adding what each
