@@ -18,6 +18,10 @@
 //! `SPECULA_RATIO_JSON=FILE cargo bench --bench render` skips criterion and writes, per scene,
 //! mode and thread count, the median of `SPECULA_RATIO_REPEATS` (default 3) renders and replays:
 //! render s, traversal-only s, both Mrays/s and their ratio (used by `scripts/render-bench.sh`).
+//!
+//! `SPECULA_WAVES=1 cargo bench --bench render` skips criterion and prints, per scene and mode,
+//! a table of the render's waves (camera rays, then each bounce) traced by Embree as single
+//! rays, as packets of 16, and as the renderer traces them (packets where coherent).
 
 use criterion::{BenchmarkId, Criterion, Throughput};
 use specula::accel::{Accel, Backend, Hit, Ray, Traverse};
@@ -292,9 +296,86 @@ fn ratio_report(out: &Path) {
     std::fs::write(out, serde_json::to_string_pretty(&rows).unwrap()).expect("write ratio JSON");
 }
 
+/// The `SPECULA_WAVES=1` report: per wave of the path tracer (wave 0 = camera rays, wave d
+/// = the rays leaving the d-th bounce), the time Embree takes for the wave's rays as single
+/// rays, as 16-wide packets throughout, and as `intersect_many` traces them (packets where
+/// [`specula::accel::coherent`]); one thread, best of 3. The evidence for the coherence test.
+#[cfg(feature = "embree")]
+fn wave_report() {
+    use specula::accel::embree::PacketSize;
+    for demo in &DEMOS {
+        for (mode, mode_name) in MODES {
+            let Some(scene) = load(demo, mode) else {
+                continue;
+            };
+            let accel = build(&scene);
+            let Accel::Embree(e) = &accel else {
+                unreachable!("built with Embree")
+            };
+            let log = record(&scene, &accel);
+            // A wave whose rays all start at the camera begins a batch's wavefront.
+            let eye = scene.camera.origin;
+            let mut waves: Vec<Vec<&[Ray]>> = Vec::new();
+            let mut d = 0;
+            for b in &log.batches {
+                d = if b.iter().all(|r| r.origin == eye) {
+                    0
+                } else {
+                    d + 1
+                };
+                if waves.len() <= d {
+                    waves.resize(d + 1, Vec::new());
+                }
+                waves[d].push(b);
+            }
+            println!("\n{} {mode_name}, one thread (ms; best of 3)\n", demo.name);
+            println!("| wave | rays | single rays | packets of 16 | `intersect_many` | single / packets |");
+            println!("|---:|---:|---:|---:|---:|---:|");
+            let longest = log.batches.iter().map(Vec::len).max().unwrap_or(0);
+            let mut hits = vec![None; longest];
+            let best = |f: &mut dyn FnMut()| {
+                (0..3)
+                    .map(|_| {
+                        let t0 = Instant::now();
+                        f();
+                        t0.elapsed().as_secs_f64() * 1e3
+                    })
+                    .fold(f64::INFINITY, f64::min)
+            };
+            for (d, batches) in waves.iter().enumerate() {
+                let n: usize = batches.iter().map(|b| b.len()).sum();
+                let single = best(&mut || {
+                    for r in batches.iter().flat_map(|b| b.iter()) {
+                        std::hint::black_box(e.intersect(r));
+                    }
+                });
+                let packets = best(&mut || {
+                    for b in batches {
+                        e.intersect_many_with(PacketSize::X16, b, &mut hits[..b.len()]);
+                    }
+                });
+                let many = best(&mut || {
+                    for b in batches {
+                        e.intersect_many(b, &mut hits[..b.len()]);
+                    }
+                });
+                println!(
+                    "| {d} | {n} | {single:.1} | {packets:.1} | {many:.1} | {:.2} |",
+                    single / packets
+                );
+            }
+        }
+    }
+}
+
 fn main() {
     if let Ok(p) = std::env::var("SPECULA_RATIO_JSON") {
         ratio_report(Path::new(&p));
+        return;
+    }
+    #[cfg(feature = "embree")]
+    if std::env::var_os("SPECULA_WAVES").is_some() {
+        wave_report();
         return;
     }
     // No plots: criterion's plotters backend needs system fonts (it panics without them), and

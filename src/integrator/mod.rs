@@ -1,6 +1,7 @@
-//! The render loop: passes of samples over tiles scheduled by rayon, camera rays traced in
-//! batches (packets on Embree), deterministic per-sample random numbers, interruption at tile
-//! boundaries; and, in [`path`], the radiance estimate of one camera path.
+//! The render loop: passes of samples over tiles scheduled by rayon, each tile's paths traced
+//! as a wavefront in batches (whole waves of rays per call; packets on Embree where the rays
+//! agree), deterministic per-sample random numbers, interruption at tile boundaries; and, in
+//! [`path`], the shading of one path segment.
 //!
 //! **Modes.** In RGB mode (what the course framework did) a path carries R, G, B and media are
 //! evaluated at 700, 550, 425 nm. In spectral mode (the default) a path carries four
