@@ -1081,13 +1081,18 @@ mod tests {
         assert!(super::atan2(f32::NAN, 0.0).is_nan() && super::atan2(0.0, f32::NAN).is_nan());
     }
 
+    /// A 64 × 32 image whose texels differ from each of their neighbours.
+    fn ramp_image() -> EnvImage {
+        EnvImage::from_fn(64, 32, |x, y| {
+            Vec3::new(x as f32, y as f32, ((x * 7 + y * 3) % 5) as f32)
+        })
+        .unwrap()
+    }
+
     /// Four lookups at once equal four single lookups, invalid directions included.
     #[test]
     fn radiance4_equals_radiance() {
-        let image = EnvImage::from_fn(64, 32, |x, y| {
-            Vec3::new(x as f32, y as f32, ((x * 7 + y * 3) % 5) as f32)
-        })
-        .unwrap();
+        let image = ramp_image();
         let mut rng = TestRng(9);
         for (mapping, rotation) in [
             (Mapping::LatLong, 0.0),
@@ -1122,10 +1127,7 @@ mod tests {
     /// equal single lookups.
     #[test]
     fn radiance_many_equals_radiance() {
-        let image = EnvImage::from_fn(64, 32, |x, y| {
-            Vec3::new(x as f32, y as f32, ((x * 7 + y * 3) % 5) as f32)
-        })
-        .unwrap();
+        let image = ramp_image();
         let mut rng = TestRng(4);
         let env = map(image, Mapping::LatLong, 31.0);
         for n in [
