@@ -750,14 +750,15 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         // normal is used, so the media stack always matches the side the ray is on.
         let ng = if sh.ng.dot(wo) > 0.0 { sh.ng } else { -sh.ng };
         let ns = if sh.ns.dot(wo) > 0.0 { sh.ns } else { -sh.ns };
-        let consistent = |n: Vec3| {
-            let refl_ok = optics::reflect(wo, n).dot(ng) > 0.0;
-            let refr_ok = optics::refract(wo, n, eta).is_none_or(|d| d.dot(ng) < 0.0);
-            refl_ok && refr_ok
+        // (Directions about the shading normal are computed once and kept if consistent.)
+        let (reflect_ns, refract_ns) = (optics::reflect(wo, ns), optics::refract(wo, ns, eta));
+        let consistent = reflect_ns.dot(ng) > 0.0 && refract_ns.is_none_or(|d| d.dot(ng) < 0.0);
+        let (n, reflected_dir, refracted) = if consistent {
+            (ns, reflect_ns, refract_ns)
+        } else {
+            (ng, optics::reflect(wo, ng), optics::refract(wo, ng, eta))
         };
-        let n = if consistent(ns) { ns } else { ng };
         let cos_i = wo.dot(n).clamp(0.0, 1.0) as f64;
-        let refracted = optics::refract(wo, n, eta);
         // Without dispersion every lane has the same indices: evaluate once.
         let same = !(di || dt);
         let r = match refracted {
@@ -770,7 +771,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         let scale = per_lane(same, |l| {
             optics::radiance_scale_on_transmission(ni_lanes[l] as f64, nt_lanes[l] as f64) as f32
         });
-        let reflected = spawn(sh.p, sh.ng, optics::reflect(wo, n), self.offset_floor);
+        let reflected = spawn(sh.p, sh.ng, reflected_dir, self.offset_floor);
         if depth < self.split {
             // Splitting: L = R·L_r + (n_i/n_t)²·T·L_t, both branches traced.
             let path = self.path;

@@ -27,13 +27,14 @@ pub fn refract(wi: Vec3, n: Vec3, eta: f32) -> Option<Vec3> {
     } else {
         (n, cos_signed)
     };
+    let inv_eta = 1.0 / eta;
     let sin2_i = (1.0 - cos_i * cos_i).max(0.0);
-    let sin2_t = sin2_i / (eta * eta);
+    let sin2_t = sin2_i * (inv_eta * inv_eta);
     if sin2_t >= 1.0 {
         return None;
     }
     let cos_t = (1.0 - sin2_t).sqrt();
-    Some(-wi / eta + (cos_i / eta - cos_t) * n)
+    Some(-wi * inv_eta + (cos_i * inv_eta - cos_t) * n)
 }
 
 /// The critical angle for total internal reflection, **θ_c = asin(n_t / n_i)** (radians), or

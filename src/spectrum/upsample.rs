@@ -162,27 +162,41 @@ fn clamp_albedo(rgb: Vec3) -> Vec3 {
 }
 
 /// Smits' decomposition of an RGB with non-negative components: `s = w·White + w₁·B_{k₁} +
-/// w₂·B_{k₂}` (module doc), returned as `(w, [(k₁, w₁), (k₂, w₂)])`.
+/// w₂·B_{k₂}` (module doc), returned as `(w, [(k₁, w₁), (k₂, w₂)])`: with the channels sorted
+/// as min ≤ mid ≤ max, `w = min`, `w₁ = mid − min` on the secondary colour that lacks the
+/// smallest channel (cyan for red, …) and `w₂ = max − mid` on the primary of the largest.
+/// Written with selects rather than branches: environment texels come in every channel order,
+/// and a branch per order was mispredicted.
 #[inline]
 fn smits_terms(rgb: Vec3) -> (f32, [(usize, f32); 2]) {
-    let (r, g, b) = (rgb.x, rgb.y, rgb.z);
-    if r <= g && r <= b {
-        if g <= b {
-            (r, [(CYAN, g - r), (BLUE, b - g)])
-        } else {
-            (r, [(CYAN, b - r), (GREEN, g - b)])
-        }
-    } else if g <= r && g <= b {
-        if r <= b {
-            (g, [(MAGENTA, r - g), (BLUE, b - r)])
-        } else {
-            (g, [(MAGENTA, b - g), (RED, r - b)])
-        }
-    } else if r <= g {
-        (b, [(YELLOW, r - b), (GREEN, g - r)])
+    const SECONDARY: [usize; 3] = [CYAN, MAGENTA, YELLOW];
+    const PRIMARY: [usize; 3] = [RED, GREEN, BLUE];
+    let c = [rgb.x, rgb.y, rgb.z];
+    let (r, g, b) = (c[0], c[1], c[2]);
+    // Ties: the smallest index is the minimum and the largest the maximum, so that they differ
+    // (the tied channel's weight is 0 either way).
+    let lo = if r <= g && r <= b {
+        0
+    } else if g <= b {
+        1
     } else {
-        (b, [(YELLOW, g - b), (RED, r - g)])
-    }
+        2
+    };
+    let hi = if b >= g && b >= r {
+        2
+    } else if g >= r {
+        1
+    } else {
+        0
+    };
+    let mid = 3 - lo - hi;
+    (
+        c[lo],
+        [
+            (SECONDARY[lo], c[mid] - c[lo]),
+            (PRIMARY[hi], c[hi] - c[mid]),
+        ],
+    )
 }
 
 /// A reflectance-type RGB (albedo, e.g. a diffuse colour `Kd`) as a spectrum in `[0, 1]`.
@@ -395,6 +409,33 @@ mod tests {
 
     fn random_rgb(rng: &mut Rng) -> Vec3 {
         Vec3::new(rng.uniform(), rng.uniform(), rng.uniform())
+    }
+
+    /// Smits' terms rebuild the RGB they came from, in every channel order and with ties: white
+    /// adds to all channels, a secondary colour to all but the one it lacks, a primary to its
+    /// own; the weights are never negative.
+    #[test]
+    fn smits_terms_rebuild_their_rgb() {
+        let secondary_lacks = |k: usize| [CYAN, MAGENTA, YELLOW].iter().position(|&c| c == k);
+        let primary_of = |k: usize| [RED, GREEN, BLUE].iter().position(|&c| c == k);
+        let v = [0.0, 0.25, 0.5, 1.0];
+        for r in v {
+            for g in v {
+                for b in v {
+                    let rgb = Vec3::new(r, g, b);
+                    let (w, [(k1, w1), (k2, w2)]) = smits_terms(rgb);
+                    assert!(w >= 0.0 && w1 >= 0.0 && w2 >= 0.0, "{rgb}");
+                    let lacks = secondary_lacks(k1).expect("first term is a secondary");
+                    let own = primary_of(k2).expect("second term is a primary");
+                    for ch in 0..3 {
+                        let got = w
+                            + if ch != lacks { w1 } else { 0.0 }
+                            + if ch == own { w2 } else { 0.0 };
+                        assert_eq!(got, rgb[ch], "{rgb} channel {ch}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]
