@@ -140,8 +140,9 @@ impl TileFilm {
     }
 }
 
-/// Per-thread scratch buffers of a tile pass, allocated once per tile pass (never per ray).
-/// A batch holds the pass's paths, pixel-major (the samples of a pixel side by side).
+/// Scratch buffers of a tile pass, allocated once per tile pass (never per ray) and reused by
+/// its batches. A batch holds the pass's samples of up to [`BATCH_PIXELS`] pixels,
+/// pixel-major (the samples of a pixel side by side).
 struct Batch<'m> {
     /// The current wave: its segments, their rays (as the backend takes them) and hits.
     wave: Vec<Segment>,
