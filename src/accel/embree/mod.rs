@@ -1,11 +1,11 @@
 //! The Embree backend: Intel Embree 3 or 4 through bindgen bindings (see `build.rs`).
 //!
 //! All `unsafe` code of the crate lives in this module. The submodules own the Embree handles
-//! ([`device`], [`scene`]) and make the queries ([`query`]); this file ties them into a
+//! (`device`, `scene`) and make the queries (`query`); this file ties them into a
 //! [`Traverse`] backend.
 //!
 //! Embree is built with `--cfg embree4` for Embree 4; the two APIs differ only in how ray
-//! queries are called, which [`query`] hides.
+//! queries are called, which `query` hides.
 #![allow(unsafe_code)]
 
 mod device;
