@@ -529,14 +529,6 @@ impl Environment {
         }
     }
 
-    /// [`radiance`](Self::radiance) of four directions at once: lat-long maps compute the
-    /// four (u, v) in SIMD; the result equals four `radiance` calls up to f32 rounding.
-    pub fn radiance4(&self, dirs: [Vec3; 4]) -> [Vec3; 4] {
-        let mut out = [Vec3::ZERO; 4];
-        self.radiance_many(&dirs, &mut out);
-        out
-    }
-
     /// [`radiance`](Self::radiance) of every direction of `dirs` into `out` (of the same
     /// length). Lat-long maps work in blocks of [`LOOKUP_BLOCK`]: first the texel positions
     /// of the whole block, four at a time in SIMD, then its bilinear lookups — independent
@@ -1089,9 +1081,10 @@ mod tests {
         .unwrap()
     }
 
-    /// Four lookups at once equal four single lookups, invalid directions included.
+    /// Lookups four at a time equal single lookups, invalid directions included, for every
+    /// mapping.
     #[test]
-    fn radiance4_equals_radiance() {
+    fn radiance_many_of_four_equals_radiance() {
         let image = ramp_image();
         let mut rng = TestRng(9);
         for (mapping, rotation) in [
@@ -1109,7 +1102,8 @@ mod tests {
                     3 => dirs[0] = Vec3::new(0.0, 0.0, -1.0),
                     _ => {}
                 }
-                let four = env.radiance4(dirs);
+                let mut four = [Vec3::ZERO; 4];
+                env.radiance_many(&dirs, &mut four);
                 for (d, got) in dirs.iter().zip(four) {
                     let want = env.radiance(*d);
                     assert!(
@@ -1120,7 +1114,9 @@ mod tests {
             }
         }
         let c = Environment::constant(Vec3::splat(0.5));
-        assert_eq!(c.radiance4([Vec3::X; 4]), [Vec3::splat(0.5); 4]);
+        let mut out = [Vec3::ZERO; 4];
+        c.radiance_many(&[Vec3::X; 4], &mut out);
+        assert_eq!(out, [Vec3::splat(0.5); 4]);
     }
 
     /// Lookups of any number of directions (several blocks, a partial last group of four)
