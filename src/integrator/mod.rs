@@ -394,12 +394,8 @@ impl<T: Traverse> Context<'_, T> {
                     // Built in its slot of the batch (no copy of its 160 bytes).
                     batch.lanes[k].set(&wl);
                     batch.wavelengths.push(wl);
-                    batch.active.push(Vec4::ONE);
-                } else {
-                    batch
-                        .active
-                        .push(PathTracer::<T>::initial_lanes(&Colour::Rgb));
                 }
+                batch.active.push(path::initial_lanes(settings.mode));
                 batch.rngs.push(rng);
                 batch.radiance.push(Vec4::ZERO);
             }

@@ -36,7 +36,7 @@ use crate::accel::{Ray, Traverse};
 use crate::integrator::{RayCounts, LUMINANCE};
 use crate::optics;
 use crate::rng::Rng;
-use crate::scene::{RenderSettings, Scene, Surface, SurfaceHit};
+use crate::scene::{Mode, RenderSettings, Scene, Surface, SurfaceHit};
 use crate::spectrum::{LaneBasis, Wavelengths};
 use glam::{Vec3, Vec4};
 use num_complex::Complex64;
@@ -408,6 +408,16 @@ fn per_lane(same: bool, f: impl Fn(usize) -> f32) -> Vec4 {
     }
 }
 
+/// The lanes that carry radiance at the start of a path: R, G, B in RGB mode (lane 3 unused),
+/// all four wavelengths in spectral mode.
+#[inline]
+pub fn initial_lanes(mode: Mode) -> Vec4 {
+    match mode {
+        Mode::Rgb => Vec4::new(1.0, 1.0, 1.0, 0.0),
+        Mode::Spectral => Vec4::ONE,
+    }
+}
+
 /// Cosine-weighted direction on the hemisphere around `n` (Malley's method: a uniform disk
 /// sample lifted to the hemisphere); pdf = cos θ / π.
 #[inline]
@@ -421,14 +431,6 @@ pub fn cosine_hemisphere(n: Vec3, u1: f32, u2: f32) -> Vec3 {
 }
 
 impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
-    /// The lanes that carry radiance at the start of a path in `colour`'s mode.
-    pub fn initial_lanes(colour: &Colour<'_>) -> Vec4 {
-        match colour {
-            Colour::Rgb => Vec4::new(1.0, 1.0, 1.0, 0.0),
-            Colour::Spectral(..) => Vec4::ONE,
-        }
-    }
-
     /// A tracer for one shading step of path `path`, whose state is `colour` (its
     /// wavelengths), `active` (its lanes that carry radiance) and `rng`; read the state back
     /// with [`finish`](Self::finish).
