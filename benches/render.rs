@@ -119,7 +119,8 @@ struct Recorder<'a, T> {
 struct RayLog {
     /// Waves (camera rays, then each bounce's rays), as passed to `intersect_many`.
     batches: Vec<Vec<Ray>>,
-    /// Continuation rays (reflection, refraction), in the order traced.
+    /// Single closest-hit rays (`intersect`), in the order traced. The path tracer traces its
+    /// continuation rays in waves, so for the demos this holds none.
     closest: Vec<Ray>,
     /// Shadow rays.
     shadow: Vec<Ray>,
@@ -303,69 +304,67 @@ fn ratio_report(out: &Path) {
 #[cfg(feature = "embree")]
 fn wave_report() {
     use specula::accel::embree::PacketSize;
-    for demo in &DEMOS {
-        for (mode, mode_name) in MODES {
-            let Some(scene) = load(demo, mode) else {
-                continue;
-            };
-            let accel = build(&scene);
-            let Accel::Embree(e) = &accel else {
-                unreachable!("built with Embree")
-            };
-            let log = record(&scene, &accel);
-            // A wave whose rays all start at the camera begins a batch's wavefront.
-            let eye = scene.camera.origin;
-            let mut waves: Vec<Vec<&[Ray]>> = Vec::new();
-            let mut d = 0;
-            for b in &log.batches {
-                d = if b.iter().all(|r| r.origin == eye) {
-                    0
-                } else {
-                    d + 1
-                };
-                if waves.len() <= d {
-                    waves.resize(d + 1, Vec::new());
-                }
-                waves[d].push(b);
-            }
-            println!("\n{} {mode_name}, one thread (ms; best of 3)\n", demo.name);
-            println!("| wave | rays | single rays | packets of 16 | `intersect_many` | single / packets |");
-            println!("|---:|---:|---:|---:|---:|---:|");
-            let longest = log.batches.iter().map(Vec::len).max().unwrap_or(0);
-            let mut hits = vec![None; longest];
-            let best = |f: &mut dyn FnMut()| {
-                (0..3)
-                    .map(|_| {
-                        let t0 = Instant::now();
-                        f();
-                        t0.elapsed().as_secs_f64() * 1e3
-                    })
-                    .fold(f64::INFINITY, f64::min)
-            };
-            for (d, batches) in waves.iter().enumerate() {
-                let n: usize = batches.iter().map(|b| b.len()).sum();
-                let single = best(&mut || {
-                    for r in batches.iter().flat_map(|b| b.iter()) {
-                        std::hint::black_box(e.intersect(r));
-                    }
-                });
-                let packets = best(&mut || {
-                    for b in batches {
-                        e.intersect_many_with(PacketSize::X16, b, &mut hits[..b.len()]);
-                    }
-                });
-                let many = best(&mut || {
-                    for b in batches {
-                        e.intersect_many(b, &mut hits[..b.len()]);
-                    }
-                });
-                println!(
-                    "| {d} | {n} | {single:.1} | {packets:.1} | {many:.1} | {:.2} |",
-                    single / packets
-                );
-            }
+    each_case(|demo, mode_name, scene, accel, log, threads, _| {
+        if threads != 1 {
+            return;
         }
-    }
+        let Accel::Embree(e) = accel else {
+            unreachable!("built with Embree")
+        };
+        // A wave whose rays all start at the camera begins a batch's wavefront.
+        let eye = scene.camera.origin;
+        let mut waves: Vec<Vec<&[Ray]>> = Vec::new();
+        let mut d = 0;
+        for b in &log.batches {
+            d = if b.iter().all(|r| r.origin == eye) {
+                0
+            } else {
+                d + 1
+            };
+            if waves.len() <= d {
+                waves.resize(d + 1, Vec::new());
+            }
+            waves[d].push(b);
+        }
+        println!("\n{} {mode_name}, one thread (ms; best of 3)\n", demo.name);
+        println!(
+            "| wave | rays | single rays | packets of 16 | `intersect_many` | single / packets |"
+        );
+        println!("|---:|---:|---:|---:|---:|---:|");
+        let longest = log.batches.iter().map(Vec::len).max().unwrap_or(0);
+        let mut hits = vec![None; longest];
+        let best = |f: &mut dyn FnMut()| {
+            (0..3)
+                .map(|_| {
+                    let t0 = Instant::now();
+                    f();
+                    t0.elapsed().as_secs_f64() * 1e3
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        for (d, batches) in waves.iter().enumerate() {
+            let n: usize = batches.iter().map(|b| b.len()).sum();
+            let single = best(&mut || {
+                for r in batches.iter().flat_map(|b| b.iter()) {
+                    std::hint::black_box(e.intersect(r));
+                }
+            });
+            let packets = best(&mut || {
+                for b in batches {
+                    e.intersect_many_with(PacketSize::X16, b, &mut hits[..b.len()]);
+                }
+            });
+            let many = best(&mut || {
+                for b in batches {
+                    e.intersect_many(b, &mut hits[..b.len()]);
+                }
+            });
+            println!(
+                "| {d} | {n} | {single:.1} | {packets:.1} | {many:.1} | {:.2} |",
+                single / packets
+            );
+        }
+    });
 }
 
 fn main() {

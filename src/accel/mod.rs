@@ -58,10 +58,12 @@ pub const COHERENT_MIN_RAYS: usize = 4;
 /// Whether `rays` are coherent enough to be traced as one packet: at least
 /// [`COHERENT_MIN_RAYS`] of them, every direction within angle acos([`COHERENT_COS`]) of the
 /// first one's. A packet's rays descend the BVH together, so it only pays when they visit
-/// mostly the same nodes: on the waves of the demo renders (Embree 3.13.5, 16-wide packets)
-/// packets took 0.33–0.36× the time of single rays on camera rays, 0.4–0.6× on the first
-/// reflections and refractions, and up to 3.5× on the scattered rays of deep glass paths; this
-/// test, applied per packet, was faster than either on every wave.
+/// mostly the same nodes: on the waves of the demo renders (Embree 3.13.5, 16-wide packets,
+/// `SPECULA_WAVES=1 cargo bench --bench render`) packets took 0.32× the time of single rays on
+/// camera rays, 0.40–0.46× on the first bounce, and up to 3.6× on the scattered rays of deep
+/// glass paths. Applied per packet, this test costs 9–13 % over packets throughout on the
+/// coherent waves and is within 3 % of single rays on the scattered ones: on the glass elephant
+/// it traced all the rays 1.47× faster than single rays and 1.65× faster than packets.
 pub fn coherent(rays: &[Ray]) -> bool {
     let Some(first) = rays.first() else {
         return false;
