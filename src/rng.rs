@@ -14,37 +14,64 @@ pub fn mix64(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// Element `i` of a pseudo-random permutation of `0..n` selected by `key` (Kensler 2013,
-/// "Correlated Multi-Jittered Sampling": a bijective hash on the next power of two, cycle-walked
-/// into `0..n`). `n` must be at least 1.
-pub fn permute(mut i: u32, n: u32, key: u32) -> u32 {
-    let mut w = n - 1;
-    w |= w >> 1;
-    w |= w >> 2;
-    w |= w >> 4;
-    w |= w >> 8;
-    w |= w >> 16;
-    loop {
-        i ^= key;
-        i = i.wrapping_mul(0xe170_893d);
-        i ^= key >> 16;
-        i ^= (i & w) >> 4;
-        i ^= key >> 8;
-        i = i.wrapping_mul(0x0929_eb3f);
-        i ^= key >> 23;
-        i ^= (i & w) >> 1;
-        i = i.wrapping_mul(1 | key >> 27);
-        i = i.wrapping_mul(0x6935_fa69);
-        i ^= (i & w) >> 11;
-        i = i.wrapping_mul(0x74dc_b303);
-        i ^= (i & w) >> 2;
-        i = i.wrapping_mul(0x9e50_1cc3);
-        i ^= (i & w) >> 2;
-        i = i.wrapping_mul(0xc860_a3df);
-        i &= w;
-        i ^= i >> 5;
-        if i < n {
-            return i.wrapping_add(key) % n;
+/// A pseudo-random permutation of `0..n` selected by `key` (Kensler 2013, "Correlated
+/// Multi-Jittered Sampling": a bijective hash on the next power of two, cycle-walked into
+/// `0..n`, then rotated by the key). What depends only on `n` and `key` is computed once in
+/// [`new`](Self::new), so [`get`](Self::get) has no division.
+#[derive(Debug, Clone, Copy)]
+pub struct Permutation {
+    n: u32,
+    /// The next power of two minus 1.
+    mask: u32,
+    key: u32,
+    /// The final rotation, `key mod n`.
+    rotation: u32,
+}
+
+impl Permutation {
+    /// The permutation of `0..n` for `key`; `n` 0 counts as 1.
+    pub fn new(n: u32, key: u32) -> Self {
+        let n = n.max(1);
+        let mut mask = n - 1;
+        for shift in [1, 2, 4, 8, 16] {
+            mask |= mask >> shift;
+        }
+        Permutation {
+            n,
+            mask,
+            key,
+            rotation: key % n,
+        }
+    }
+
+    /// Element `i` (`i < n`) of the permutation.
+    #[inline]
+    pub fn get(&self, mut i: u32) -> u32 {
+        let (w, key, n) = (self.mask, self.key, self.n);
+        loop {
+            i ^= key;
+            i = i.wrapping_mul(0xe170_893d);
+            i ^= key >> 16;
+            i ^= (i & w) >> 4;
+            i ^= key >> 8;
+            i = i.wrapping_mul(0x0929_eb3f);
+            i ^= key >> 23;
+            i ^= (i & w) >> 1;
+            i = i.wrapping_mul(1 | key >> 27);
+            i = i.wrapping_mul(0x6935_fa69);
+            i ^= (i & w) >> 11;
+            i = i.wrapping_mul(0x74dc_b303);
+            i ^= (i & w) >> 2;
+            i = i.wrapping_mul(0x9e50_1cc3);
+            i ^= (i & w) >> 2;
+            i = i.wrapping_mul(0xc860_a3df);
+            i &= w;
+            i ^= i >> 5;
+            if i < n {
+                // (i + key) mod n, with i and the rotation both below n.
+                let j = i + self.rotation;
+                return if j >= n { j - n } else { j };
+            }
         }
     }
 }
@@ -151,15 +178,15 @@ mod tests {
             for key in [0u32, 1, 0xdead_beef, 12345] {
                 let mut seen = vec![false; n as usize];
                 for i in 0..n {
-                    let j = permute(i, n, key);
+                    let j = Permutation::new(n, key).get(i);
                     assert!(j < n && !seen[j as usize], "n {n} key {key}");
                     seen[j as usize] = true;
                 }
             }
         }
         // Different keys give different orders.
-        let a: Vec<u32> = (0..16).map(|i| permute(i, 16, 1)).collect();
-        let b: Vec<u32> = (0..16).map(|i| permute(i, 16, 2)).collect();
+        let a: Vec<u32> = (0..16).map(|i| Permutation::new(16, 1).get(i)).collect();
+        let b: Vec<u32> = (0..16).map(|i| Permutation::new(16, 2).get(i)).collect();
         assert_ne!(a, b);
     }
 

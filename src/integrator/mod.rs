@@ -16,7 +16,7 @@ use crate::accel::{Hit, Ray, Traverse};
 use crate::film::{Film, ShiftedSums, Welford, Welford3};
 use crate::rng::Rng;
 use crate::scene::{Mode, RenderSettings, Scene};
-use crate::spectrum::{self, LaneBasis, Wavelengths};
+use crate::spectrum::{LaneSample, LaneTable};
 use glam::DVec3;
 use glam::{Vec3, Vec4};
 
@@ -153,12 +153,11 @@ struct Batch<'m> {
     refracted: Vec<Segment>,
     media: PathMedia<'m>,
     /// Per path: its random numbers, its radiance so far and the lanes that still carry
-    /// radiance; in spectral mode its wavelengths and lane basis.
+    /// radiance; in spectral mode its wavelengths.
     rngs: Vec<Rng>,
     radiance: Vec<Vec4>,
     active: Vec<Vec4>,
-    wavelengths: Vec<Wavelengths>,
-    lanes: Vec<LaneBasis>,
+    samples: Vec<LaneSample>,
     /// The batch's rays that escaped to the environment, looked up together at its end
     /// (their directions and radiance in the two scratch buffers).
     escapes: Vec<Escape>,
@@ -186,8 +185,7 @@ pub fn render<T: Traverse>(
 ) -> RenderOutput {
     if settings.mode == Mode::Spectral {
         // One-time set-up outside the render clock, like the scene's loading.
-        LaneBasis::prepare();
-        Wavelengths::prepare();
+        LaneTable::get();
     }
     let start = Instant::now();
     let (w, h) = (settings.width, settings.height);
@@ -315,11 +313,7 @@ impl<T: Traverse> Context<'_, T> {
             rngs: Vec::with_capacity(m),
             radiance: Vec::with_capacity(m),
             active: Vec::with_capacity(m),
-            wavelengths: Vec::with_capacity(m),
-            lanes: match settings.mode {
-                Mode::Spectral => vec![LaneBasis::default(); m],
-                Mode::Rgb => Vec::new(),
-            },
+            samples: Vec::with_capacity(m),
             escapes: Vec::with_capacity(2 * m),
             escape_dirs: Vec::with_capacity(2 * m),
             escape_rgb: Vec::with_capacity(2 * m),
@@ -328,6 +322,7 @@ impl<T: Traverse> Context<'_, T> {
         let pixels: Vec<(u32, u32)> = (y0..y0 + th)
             .flat_map(|y| (x0..x0 + tw).map(move |x| (x, y)))
             .collect();
+        let lane_table = LaneTable::get();
         for (c, chunk) in pixels.chunks(BATCH_PIXELS).enumerate() {
             self.trace_batch(&mut batch, chunk, samples.clone(), &strata, &mut tile.rays);
             // Each pixel adds its samples in sample order.
@@ -335,8 +330,10 @@ impl<T: Traverse> Context<'_, T> {
             for (k, l) in batch.radiance.iter().enumerate() {
                 let rgb = match settings.mode {
                     Mode::Rgb => l.truncate(),
-                    Mode::Spectral => spectrum::xyz_to_linear_srgb(
-                        batch.lanes[k].to_xyz(*l, &batch.wavelengths[k]),
+                    Mode::Spectral => lane_table.to_linear_srgb(
+                        &batch.samples[k],
+                        *l,
+                        batch.active[k] != Vec4::ONE,
                     ),
                 };
                 let px = first + k / spp;
@@ -354,8 +351,7 @@ impl<T: Traverse> Context<'_, T> {
 
     /// Traces the paths of `samples` of `pixels` as one wavefront, leaving each path's
     /// radiance (lanes) in `batch.radiance`, pixel-major: path k is sample k % spp of pixel
-    /// k / spp. In spectral mode `batch.wavelengths` and `batch.lanes` hold the paths'
-    /// wavelengths and lane bases.
+    /// k / spp. In spectral mode `batch.samples` holds the paths' wavelengths.
     fn trace_batch(
         &self,
         batch: &mut Batch<'_>,
@@ -372,28 +368,27 @@ impl<T: Traverse> Context<'_, T> {
         batch.rngs.clear();
         batch.radiance.clear();
         batch.active.clear();
-        batch.wavelengths.clear();
+        batch.samples.clear();
+        let inv_spp = 1.0 / settings.spp as f32;
         batch.escapes.clear();
         for &(x, y) in pixels {
             let pixel = y as u64 * w as u64 + x as u64;
             let key = crate::rng::mix64(pixel ^ settings.seed.rotate_left(32)) as u32;
+            // A per-pixel random order of the hero wavelength's strata.
+            let strata_order = crate::rng::Permutation::new(settings.spp, key);
             let first = batch.rays.len();
             // Film positions and random numbers per sample, then the rays four at a time.
             let (mut fx, mut fy) = ([0.0f32; MAX_PASS_SPP], [0.0f32; MAX_PASS_SPP]);
             for (i, (s, &(ox, oy, size))) in samples.clone().zip(strata).enumerate() {
-                let k = first + i;
                 let mut rng = Rng::for_sample(settings.seed, pixel, s as u64);
                 let (jx, jy) = rng.uniform2();
                 (fx[i], fy[i]) = (x as f32 + ox + jx * size, y as f32 + oy + jy * size);
                 if spectral {
                     // Hero wavelength stratified over the pixel's samples, in a per-pixel
                     // random order of the strata (independent of the film stratum).
-                    let stratum = crate::rng::permute(s, settings.spp, key);
-                    let u = (stratum as f32 + rng.uniform()) / settings.spp as f32;
-                    let wl = Wavelengths::sample_visible(u);
-                    // Built in its slot of the batch (no copy of its 160 bytes).
-                    batch.lanes[k].set(&wl);
-                    batch.wavelengths.push(wl);
+                    let stratum = strata_order.get(s);
+                    let u = (stratum as f32 + rng.uniform()) * inv_spp;
+                    batch.samples.push(LaneSample::new(u));
                 }
                 batch.active.push(path::initial_lanes(settings.mode));
                 batch.rngs.push(rng);
@@ -437,11 +432,12 @@ impl<T: Traverse> Context<'_, T> {
             .extend(batch.escapes.iter().map(|e| e.dir));
         batch.escape_rgb.resize(batch.escapes.len(), Vec3::ZERO);
         let env = &self.scene.environment;
+        let lane_table = LaneTable::get();
         env.radiance_many(&batch.escape_dirs, &mut batch.escape_rgb);
         for (e, &rgb) in batch.escapes.iter().zip(&batch.escape_rgb) {
             let l = match settings.mode {
                 Mode::Rgb => Vec4::from((rgb, 0.0)),
-                Mode::Spectral => batch.lanes[e.path as usize].illuminant(rgb),
+                Mode::Spectral => lane_table.illuminant(&batch.samples[e.path as usize], rgb),
             };
             batch.radiance[e.path as usize] += e.weight * l;
         }
@@ -451,6 +447,7 @@ impl<T: Traverse> Context<'_, T> {
     /// vertex emits to its path's radiance and queuing the next wave.
     fn shade_wave(&self, batch: &mut Batch<'_>, counts: &mut RayCounts) {
         let settings = self.settings;
+        let lane_table = LaneTable::get();
         let mut current = u32::MAX;
         for (seg, hit) in batch.wave.iter().zip(&batch.hits) {
             let k = seg.path as usize;
@@ -459,10 +456,10 @@ impl<T: Traverse> Context<'_, T> {
                 Mode::Spectral => {
                     if seg.path != current {
                         // The lazily evaluated media belong to one path at a time.
-                        batch.media.start_path(batch.wavelengths[k].lambda());
+                        batch.media.start_path(batch.samples[k]);
                         current = seg.path;
                     }
-                    Colour::Spectral(&batch.lanes[k], batch.wavelengths[k])
+                    Colour::Spectral(lane_table, batch.samples[k])
                 }
             };
             let out = WaveOut {
@@ -484,12 +481,8 @@ impl<T: Traverse> Context<'_, T> {
                 seg.path,
             );
             let l = tracer.shade(seg, *hit);
-            let (wl, active) = tracer.finish();
+            batch.active[k] = tracer.active();
             batch.radiance[k] += l;
-            batch.active[k] = active;
-            if let Some(wl) = wl {
-                batch.wavelengths[k] = wl;
-            }
         }
     }
 }

@@ -37,7 +37,7 @@ use crate::integrator::{RayCounts, LUMINANCE};
 use crate::optics;
 use crate::rng::Rng;
 use crate::scene::{Mode, RenderSettings, Scene, Surface, SurfaceHit};
-use crate::spectrum::{LaneBasis, Wavelengths};
+use crate::spectrum::{lanes::hero_lane, LaneSample, LaneTable};
 use glam::{Vec3, Vec4};
 use num_complex::Complex64;
 
@@ -107,11 +107,9 @@ impl MediaStack {
 /// One medium evaluated at a path's four lane wavelengths.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MediumSample {
-    /// Complex index n + ik per lane.
-    pub eta: [Complex64; 4],
-    /// The real parts n of [`eta`](Self::eta), in f32.
+    /// The real parts n of the complex index n + ik, per lane.
     pub n: Vec4,
-    /// The imaginary parts k of [`eta`](Self::eta), in f32.
+    /// The imaginary parts k, per lane.
     pub k: Vec4,
     /// Absorption coefficient σa = 4πk/λ per lane, in 1/scene unit.
     pub sigma_a: Vec4,
@@ -127,83 +125,121 @@ impl MediumSample {
         let eta = lambdas_nm.map(|l| medium.ior(l as f64));
         let sa = lambdas_nm.map(|l| (medium.sigma_a(l as f64) * unit_m) as f32);
         let dispersive = eta.iter().any(|e| (e.re - eta[0].re).abs() > 1e-12);
-        Self::from_parts(eta, Vec4::from_array(sa), dispersive)
+        Self::from_parts(
+            Vec4::from_array(eta.map(|e| e.re as f32)),
+            Vec4::from_array(eta.map(|e| e.im as f32)),
+            Vec4::from_array(sa),
+            dispersive,
+        )
     }
 
-    fn from_parts(eta: [Complex64; 4], sigma_a: Vec4, dispersive: bool) -> Self {
+    #[inline]
+    fn from_parts(n: Vec4, k: Vec4, sigma_a: Vec4, dispersive: bool) -> Self {
         MediumSample {
-            eta,
-            n: Vec4::from_array(eta.map(|e| e.re as f32)),
-            k: Vec4::from_array(eta.map(|e| e.im as f32)),
+            n,
+            k,
             sigma_a,
             absorbing: sigma_a.cmpgt(Vec4::ZERO).any(),
             dispersive,
         }
     }
+
+    /// The complex index n + ik of lane `l`.
+    pub fn eta(&self, l: usize) -> Complex64 {
+        Complex64::new(self.n[l] as f64, self.k[l] as f64)
+    }
 }
 
-/// The scene's media tabulated every nanometre over the spectral range 360–830 nm, so that a
-/// path evaluates its four wavelengths by linear interpolation in a uniform table instead of
-/// searching each medium's own samples. (Between the media's own samples the data are linear
-/// already; the table adds an interpolation error only within the 1 nm steps that contain one of
-/// the medium's sample points.)
+/// The scene's media tabulated for spectral mode per knot interval of the wavelength sampler
+/// ([`LaneSample`]): n, k and σa at the lanes' wavelengths at both ends of the interval, so
+/// that a path evaluates its four wavelengths with one 4-wide interpolation per quantity
+/// (the weight is the same in every lane) instead of searching each medium's own samples.
+/// Within an interval (0.06–1.06 nm) the wavelength is linear in that weight and each medium is
+/// interpolated linearly between its values at the ends; the media's own data are piecewise
+/// linear on coarser grids, so this departs from them only in the intervals that contain one
+/// of their sample points.
 #[derive(Debug, Clone)]
 pub struct MediaTable {
-    /// Per medium, per nanometre: n, k, σa (1/scene unit).
-    rows: Vec<Vec<[f64; 3]>>,
+    /// Per medium, per knot interval: `[n₀, Δn, k₀, Δk, σa₀, Δσa]` across the lanes (σa in
+    /// 1/scene unit); empty for a constant medium.
+    rows: Vec<Vec<[Vec4; 6]>>,
+    /// Per medium: its values at the first interval's start (what a constant medium has at
+    /// every wavelength).
+    first: Vec<MediumSample>,
     /// Per medium: whether its real index varies with wavelength (dispersion).
     dispersive: Vec<bool>,
-    /// Per medium: whether n, k and σa are the same at every wavelength (air, a constant-index
-    /// glass), so that one evaluation serves every path.
-    constant: Vec<bool>,
 }
-
-/// First wavelength and count of [`MediaTable`]'s samples (1 nm apart).
-const TABLE_START_NM: f32 = crate::spectrum::LAMBDA_MIN;
-const TABLE_LEN: usize = (crate::spectrum::LAMBDA_MAX - crate::spectrum::LAMBDA_MIN) as usize + 1;
 
 impl MediaTable {
     /// Tabulates `media`; σa is converted with `unit_m` metres per scene unit.
     pub fn new(media: &[crate::media::Medium], unit_m: f64) -> Self {
-        let rows: Vec<Vec<[f64; 3]>> = media
-            .iter()
-            .map(|m| {
-                (0..TABLE_LEN)
-                    .map(|i| {
-                        let l = TABLE_START_NM as f64 + i as f64;
-                        let eta = m.ior(l);
-                        [eta.re, eta.im, m.sigma_a(l) * unit_m]
+        let n_rows = LaneSample::INTERVALS;
+        let mut rows = Vec::with_capacity(media.len());
+        let mut first = Vec::with_capacity(media.len());
+        let mut dispersive = Vec::with_capacity(media.len());
+        for m in media {
+            let at = |e: usize, end: bool| {
+                let l = LaneSample::interval_lambda(e, end).to_array();
+                MediumSample::new(m, l, unit_m)
+            };
+            let ends: Vec<(MediumSample, MediumSample)> =
+                (0..n_rows).map(|e| (at(e, false), at(e, true))).collect();
+            let first_sample = ends[0].0;
+            let same = |s: &MediumSample| {
+                s.n == first_sample.n
+                    && s.k == first_sample.k
+                    && s.sigma_a == first_sample.sigma_a
+                    && s.n == Vec4::splat(s.n.x)
+                    && s.k == Vec4::splat(s.k.x)
+                    && s.sigma_a == Vec4::splat(s.sigma_a.x)
+            };
+            let constant = ends.iter().all(|(a, b)| same(a) && same(b));
+            dispersive.push(ends.iter().any(|(a, b)| a.dispersive || b.dispersive));
+            first.push(first_sample);
+            rows.push(if constant {
+                Vec::new()
+            } else {
+                ends.iter()
+                    .map(|(a, b)| {
+                        [
+                            a.n,
+                            b.n - a.n,
+                            a.k,
+                            b.k - a.k,
+                            a.sigma_a,
+                            b.sigma_a - a.sigma_a,
+                        ]
                     })
                     .collect()
-            })
-            .collect();
-        let dispersive = rows
-            .iter()
-            .map(|r| r.iter().any(|v| (v[0] - r[0][0]).abs() > 1e-9))
-            .collect();
-        let constant = rows.iter().map(|r| r.iter().all(|v| *v == r[0])).collect();
+            });
+        }
         MediaTable {
             rows,
+            first,
             dispersive,
-            constant,
         }
     }
 
-    /// Medium `id` at the four lane wavelengths.
+    /// Whether medium `id` is the same at every wavelength (air, a constant-index glass): one
+    /// evaluation serves every path.
     #[inline]
-    pub fn sample(&self, id: usize, lambdas_nm: [f32; 4]) -> MediumSample {
-        let row = &self.rows[id];
-        let mut eta = [Complex64::new(1.0, 0.0); 4];
-        let mut sa = [0.0f32; 4];
-        for l in 0..4 {
-            let x = (lambdas_nm[l] - TABLE_START_NM).clamp(0.0, (TABLE_LEN - 1) as f32);
-            let i = (x as u32 as usize).min(TABLE_LEN - 2);
-            let f = (x - i as f32) as f64;
-            let (a, b) = (row[i], row[i + 1]);
-            eta[l] = Complex64::new(a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]));
-            sa[l] = (a[2] + f * (b[2] - a[2])) as f32;
-        }
-        MediumSample::from_parts(eta, Vec4::from_array(sa), self.dispersive[id])
+    pub fn is_constant(&self, id: usize) -> bool {
+        self.rows[id].is_empty()
+    }
+
+    /// Medium `id` at the four lane wavelengths of `s`.
+    #[inline]
+    pub fn sample(&self, id: usize, s: &LaneSample) -> MediumSample {
+        let Some(r) = self.rows[id].get(s.interval()) else {
+            return self.first[id];
+        };
+        let f = s.position();
+        MediumSample::from_parts(
+            r[0] + r[1] * f,
+            r[2] + r[3] * f,
+            r[4] + r[5] * f,
+            self.dispersive[id],
+        )
     }
 }
 
@@ -217,7 +253,7 @@ pub struct PathMedia<'a> {
     /// Spectral mode: the table to evaluate from, the path's wavelengths, and per medium the
     /// path (`epoch`) for which `samples` holds it. RGB mode: `None`, `samples` are final.
     table: Option<&'a MediaTable>,
-    lambda: [f32; 4],
+    lanes: LaneSample,
     evaluated: Vec<u32>,
     epoch: u32,
 }
@@ -228,7 +264,7 @@ impl<'a> PathMedia<'a> {
         PathMedia {
             samples: samples.to_vec(),
             table: None,
-            lambda: [0.0; 4],
+            lanes: LaneSample::default(),
             evaluated: Vec::new(),
             epoch: 0,
         }
@@ -237,23 +273,19 @@ impl<'a> PathMedia<'a> {
     /// Media evaluated from `table` per path (spectral mode); the wavelength-independent ones
     /// are evaluated here, once.
     pub fn lazy(table: &'a MediaTable) -> Self {
-        let n = table.rows.len();
-        let samples = (0..n)
-            .map(|id| table.sample(id, [crate::spectrum::LAMBDA_MIN; 4]))
-            .collect();
         PathMedia {
-            samples,
+            samples: table.first.clone(),
             table: Some(table),
-            lambda: [0.0; 4],
-            evaluated: vec![u32::MAX; n],
+            lanes: LaneSample::default(),
+            evaluated: vec![u32::MAX; table.first.len()],
             epoch: 0,
         }
     }
 
-    /// Starts a path at wavelengths `lambda`: earlier evaluations become stale.
+    /// Starts a path at wavelengths `lanes`: earlier evaluations become stale.
     #[inline]
-    pub fn start_path(&mut self, lambda: [f32; 4]) {
-        self.lambda = lambda;
+    pub fn start_path(&mut self, lanes: LaneSample) {
+        self.lanes = lanes;
         self.epoch = self.epoch.wrapping_add(1);
         if self.epoch == u32::MAX {
             // Never confuse a stale entry with the current path after wrapping around.
@@ -267,8 +299,8 @@ impl<'a> PathMedia<'a> {
     pub fn get(&mut self, id: u16) -> &MediumSample {
         let id = id as usize;
         if let Some(table) = self.table {
-            if !table.constant[id] && self.evaluated[id] != self.epoch {
-                self.samples[id] = table.sample(id, self.lambda);
+            if !table.is_constant(id) && self.evaluated[id] != self.epoch {
+                self.samples[id] = table.sample(id, &self.lanes);
                 self.evaluated[id] = self.epoch;
             }
         }
@@ -281,9 +313,9 @@ impl<'a> PathMedia<'a> {
 pub enum Colour<'a> {
     /// Lanes are R, G, B (lane 3 unused): RGB inputs are used as they are.
     Rgb,
-    /// Lanes are the four wavelengths: reflectance-type RGB becomes a bounded spectrum and
-    /// illuminant-type RGB a spectrum × D65 ([`LaneBasis`]).
-    Spectral(&'a LaneBasis, Wavelengths),
+    /// Lanes are the four wavelengths of a [`LaneSample`] (quarter order): reflectance-type
+    /// RGB becomes a bounded spectrum and illuminant-type RGB a spectrum × D65 ([`LaneTable`]).
+    Spectral(&'a LaneTable, LaneSample),
 }
 
 /// Everything one path needs, borrowed for the duration of one pixel sample.
@@ -293,7 +325,8 @@ pub struct PathTracer<'a, 'm, T: Traverse> {
     media: &'a mut PathMedia<'m>,
     colour: Colour<'a>,
     /// Lanes that carry radiance: RGB (1, 1, 1, 0); spectral (1, 1, 1, 1), or (1, 0, 0, 0)
-    /// once a dispersive refraction has terminated the secondary wavelengths.
+    /// or the hero's lane alone once a dispersive refraction has terminated the secondary
+    /// wavelengths.
     active: Vec4,
     max_depth: u32,
     split: u32,
@@ -432,8 +465,8 @@ pub fn cosine_hemisphere(n: Vec3, u1: f32, u2: f32) -> Vec3 {
 
 impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
     /// A tracer for one shading step of path `path`, whose state is `colour` (its
-    /// wavelengths), `active` (its lanes that carry radiance) and `rng`; read the state back
-    /// with [`finish`](Self::finish).
+    /// wavelengths), `active` (its lanes that carry radiance) and `rng`; read the active lanes
+    /// back with [`active`](Self::active).
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         scene: &'a Scene,
@@ -465,14 +498,10 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         }
     }
 
-    /// The path's state after the step: its wavelengths (spectral mode; the pdfs as
-    /// termination left them) and its active lanes.
-    pub fn finish(&self) -> (Option<Wavelengths>, Vec4) {
-        let wl = match self.colour {
-            Colour::Rgb => None,
-            Colour::Spectral(_, wl) => Some(wl),
-        };
-        (wl, self.active)
+    /// The path's active lanes after the step (a dispersive refraction may have left only
+    /// the hero's).
+    pub fn active(&self) -> Vec4 {
+        self.active
     }
 
     /// Illuminant-type RGB (environment, emission, lights) as lane values.
@@ -480,7 +509,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
     fn illuminant(&self, rgb: Vec3) -> Vec4 {
         match self.colour {
             Colour::Rgb => Vec4::from((rgb, 0.0)),
-            Colour::Spectral(lanes, _) => lanes.illuminant(rgb),
+            Colour::Spectral(table, ref s) => table.illuminant(s, rgb),
         }
     }
 
@@ -489,7 +518,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
     fn albedo(&self, rgb: Vec3) -> Vec4 {
         match self.colour {
             Colour::Rgb => Vec4::from((rgb, 0.0)),
-            Colour::Spectral(lanes, _) => lanes.albedo(rgb),
+            Colour::Spectral(table, ref s) => table.albedo(s, rgb),
         }
     }
 
@@ -679,10 +708,10 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
             // Seen from a non-absorbing medium (air): the real closed form, all lanes at once.
             optics::fresnel_conductor(cos_i, nt / ni, kt / ni)
         } else {
-            let eta_i = self.media.get(from).eta;
-            let eta_t = self.media.get(inside).eta;
+            let eta_i = *self.media.get(from);
+            let eta_t = *self.media.get(inside);
             Vec4::from_array(std::array::from_fn(|l| {
-                optics::fresnel_complex(cos_i as f64, eta_i[l], eta_t[l]).r as f32
+                optics::fresnel_complex(cos_i as f64, eta_i.eta(l), eta_t.eta(l)).r as f32
             }))
         };
         let dir = reflect_off(-ray.dir, sh);
@@ -730,10 +759,11 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         };
         // Dispersion in spectral mode: the refracted direction depends on the wavelength, so
         // only the hero wavelength can follow it (pbrt-v4's "terminate secondary").
-        if (di || dt) && self.active.y != 0.0 {
-            if let Colour::Spectral(_, ref mut wl) = self.colour {
-                wl.terminate_secondary();
-                self.active = Vec4::new(1.0, 0.0, 0.0, 0.0);
+        if di || dt {
+            if let Colour::Spectral(_, ref s) = self.colour {
+                // The render loop then counts the hero's lane alone, 4 times (pbrt-v4's
+                // `TerminateSecondary` quartering its pdf).
+                self.active = hero_lane(s);
             }
         }
         // The direction follows the mean real index ratio of the active lanes (one lane once

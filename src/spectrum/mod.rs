@@ -10,6 +10,9 @@
 //! * [`upsample`]: RGB → spectrum (Smits 1999, basis refitted for sRGB/D65): reflectance-type
 //!   [`RgbAlbedoSpectrum`] and illuminant-type [`RgbIlluminantSpectrum`], and the per-path
 //!   fast path [`LaneBasis`] for textures and environment maps.
+//! * [`lanes`]: the renderer's path state in spectral mode — a [`LaneSample`] (8 bytes: the
+//!   four wavelengths of [`Wavelengths::sample_visible`]) and the [`LaneTable`] of every
+//!   spectrum a path needs at them (RGB upsampling, D65, the final colour).
 //!
 //! Typical use per camera path:
 //!
@@ -28,6 +31,7 @@
 
 pub mod cie;
 mod color;
+pub mod lanes;
 mod qp;
 pub mod upsample;
 mod wavelengths;
@@ -36,5 +40,6 @@ pub use cie::{cmf, d65, d65_normalised, spectrum_to_xyz, CIE_Y_INTEGRAL, LAMBDA_
 pub use color::{
     linear_srgb_to_xyz, to_xyz, xyz_to_linear_srgb, LINEAR_SRGB_TO_XYZ, XYZ_TO_LINEAR_SRGB,
 };
+pub use lanes::LaneTable;
 pub use upsample::{LaneBasis, RgbAlbedoSpectrum, RgbIlluminantSpectrum};
-pub use wavelengths::{visible_pdf, Wavelengths, LANE_SPACING, N_LANES};
+pub use wavelengths::{visible_pdf, LaneSample, Wavelengths, LANE_SPACING, N_LANES};

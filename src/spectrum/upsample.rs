@@ -156,7 +156,7 @@ fn fit_basis() -> SmitsBasis {
 
 /// Albedo RGB with components clamped to `[0, 1]` (NaN → 0).
 #[inline]
-fn clamp_albedo(rgb: Vec3) -> Vec3 {
+pub(super) fn clamp_albedo(rgb: Vec3) -> Vec3 {
     let c = |v: f32| if v > 0.0 { v.min(1.0) } else { 0.0 };
     Vec3::new(c(rgb.x), c(rgb.y), c(rgb.z))
 }
@@ -168,7 +168,7 @@ fn clamp_albedo(rgb: Vec3) -> Vec3 {
 /// Written with selects rather than branches: environment texels come in every channel order,
 /// and a branch per order was mispredicted.
 #[inline]
-fn smits_terms(rgb: Vec3) -> (f32, [(usize, f32); 2]) {
+pub(super) fn smits_terms(rgb: Vec3) -> (f32, [(usize, f32); 2]) {
     const SECONDARY: [usize; 3] = [CYAN, MAGENTA, YELLOW];
     const PRIMARY: [usize; 3] = [RED, GREEN, BLUE];
     let c = [rgb.x, rgb.y, rgb.z];
@@ -262,7 +262,7 @@ impl RgbIlluminantSpectrum {
 /// `(m, rgb/m)` with `m = max(r, g, b)` after mapping negative/NaN components to 0 and capping
 /// at `f32::MAX`; `(0, 0)` for black.
 #[inline]
-fn split_illuminant(rgb: Vec3) -> (f32, Vec3) {
+pub(super) fn split_illuminant(rgb: Vec3) -> (f32, Vec3) {
     let c = |v: f32| if v > 0.0 { v.min(f32::MAX) } else { 0.0 };
     let rgb = Vec3::new(c(rgb.x), c(rgb.y), c(rgb.z));
     let m = rgb.max_element();
@@ -274,20 +274,23 @@ fn split_illuminant(rgb: Vec3) -> (f32, Vec3) {
 }
 
 /// The basis spectra, the unit-luminance D65 and the CIE colour-matching functions evaluated
-/// at one path's four wavelengths: the fast path for converting many RGB values (texels) at
-/// fixed wavelengths, and for the path's final XYZ.
+/// at any four wavelengths: the fast path for converting many RGB values (texels) at fixed
+/// wavelengths, and for their final XYZ. (The renderer's paths, whose wavelengths come from
+/// [`Wavelengths::sample_visible`], use the [`LaneTable`](super::LaneTable) built from it.)
 ///
-/// Build it once per camera path ([`LaneBasis::new`]: four lookups in a 1 nm table); then
+/// Build it once per set of wavelengths ([`LaneBasis::new`]: four lookups in a 1 nm table); then
 /// [`albedo`](Self::albedo) and [`illuminant`](Self::illuminant) cost a few comparisons and
 /// three 4-wide multiply-adds each. Rebuild it if the wavelengths change (they do not when
 /// [`Wavelengths::terminate_secondary`] only changes pdfs). `Default` is all zeros, a
 /// placeholder for buffers: every conversion through it gives 0.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LaneBasis {
-    basis: [Vec4; 6],
-    d65: Vec4,
+    /// The six basis spectra (cyan, magenta, yellow, red, green, blue) across the lanes.
+    pub(super) basis: [Vec4; 6],
+    /// The unit-luminance D65 across the lanes.
+    pub(super) d65: Vec4,
     /// (x̄, ȳ, z̄) per lane.
-    cmf: [Vec3; N_LANES],
+    pub(super) cmf: [Vec3; N_LANES],
 }
 
 /// Every per-wavelength quantity [`LaneBasis`] needs, tabulated every nanometre over
@@ -317,12 +320,6 @@ static LANE_TABLE: LazyLock<Vec<[Vec4; 3]>> = LazyLock::new(|| {
 const LANE_TABLE_LEN: usize = 471;
 
 impl LaneBasis {
-    /// Fits the basis and fills the lookup table now (≈ 10 ms, once per process) rather than in
-    /// the first path that needs them.
-    pub fn prepare() {
-        LazyLock::force(&LANE_TABLE);
-    }
-
     pub fn new(wl: &Wavelengths) -> Self {
         let mut lanes = LaneBasis::default();
         lanes.set(wl);

@@ -7,7 +7,7 @@
 //! lower variance: the lanes are stratified over the range.
 
 use super::cie::{LAMBDA_MAX, LAMBDA_MIN};
-use glam::{UVec4, Vec4};
+use glam::Vec4;
 
 /// Number of wavelengths per path.
 pub const N_LANES: usize = 4;
@@ -72,30 +72,22 @@ impl Wavelengths {
     /// The inverse CDF is tabulated at 4097 knots `λ_i = F⁻¹(i/4096)` (in f64, once) and
     /// interpolated linearly — no transcendental function per path. The density this samples is
     /// therefore piecewise constant, `p_i = (1/4096) / (λ_{i+1} − λ_i)` on knot interval `i`,
-    /// within 0.75 % of `p(λ)` (at the ends of the range, where the knots are 0.6 nm apart);
+    /// within 0.75 % of `p(λ)` (at the ends of the range, where the knots are up to 1.06 nm apart);
     /// that exact density is the lane's `pdf`.
     pub fn sample_visible(u: f32) -> Self {
-        let table = &*VISIBLE_TABLE;
-        // The four rotated samples in SIMD; the table lookups lane by lane.
-        let uj = Vec4::splat(sanitize_u(u)) + Vec4::new(0.0, 0.25, 0.5, 0.75);
-        let uj = Vec4::select(uj.cmpge(Vec4::ONE), uj - 1.0, uj);
-        let x = uj * VISIBLE_KNOTS as f32;
-        let i = x.as_uvec4().min(UVec4::splat(VISIBLE_KNOTS as u32 - 1));
-        let f = x - i.as_vec4();
-        let i = i.to_array().map(|i| i as usize);
-        let a = Vec4::from_array(i.map(|i| table.lambda[i]));
-        let b = Vec4::from_array(i.map(|i| table.lambda[i + 1]));
-        let lambda = (a + f * (b - a)).clamp(Vec4::splat(LAMBDA_MIN), Vec4::splat(LAMBDA_MAX));
+        let s = LaneSample::new(u);
+        // The lanes of `LaneSample` are in quarter order; the hero's comes first here.
+        let (lambda, pdf) = (s.lambda().to_array(), s.pdf().to_array());
+        let lane = |j: usize| (s.hero() + j) % N_LANES;
         Wavelengths {
-            lambda: lambda.to_array(),
-            pdf: i.map(|i| table.pdf[i]),
+            lambda: std::array::from_fn(|j| lambda[lane(j)]),
+            pdf: std::array::from_fn(|j| pdf[lane(j)]),
         }
     }
 
-    /// Builds the table of [`sample_visible`](Self::sample_visible) now (once per process)
-    /// rather than in the first path.
-    pub fn prepare() {
-        std::sync::LazyLock::force(&VISIBLE_TABLE);
+    /// Four given wavelengths (nm) and their densities (1/nm).
+    pub(super) fn from_parts(lambda: [f32; N_LANES], pdf: [f32; N_LANES]) -> Self {
+        Wavelengths { lambda, pdf }
     }
 
     /// The four wavelengths, nm; lane 0 is the hero.
@@ -152,6 +144,99 @@ fn sanitize_u(u: f32) -> f32 {
     } else {
         0.0
     }
+}
+
+/// The four wavelengths of [`Wavelengths::sample_visible`] in the compact form the renderer
+/// carries per path (8 bytes): the hero sample `u` as a knot interval of the tabulated inverse
+/// CDF and a position `f` in it.
+///
+/// The lanes are rotated by a quarter in `u` and the table has N = 4096 intervals, a
+/// multiple of 4, so lane `ℓ` lies in interval `e + ℓ·N/4` (`e < N/4`) at the *same* position
+/// `f` for all four lanes. The lanes are kept in this quarter order — lane `ℓ` is the one whose
+/// `u` lies in `[ℓ/4, (ℓ+1)/4)` — and [`hero`](Self::hero) says which of them the hero is. So
+/// everything a path needs at its wavelengths is a linear interpolation with one weight `f`
+/// between two rows of a table indexed by `e` ([`crate::spectrum::LaneTable`]), the same for
+/// every lane: no per-lane index, no transpose.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LaneSample {
+    interval: u16,
+    hero: u16,
+    f: f32,
+}
+
+/// Knot intervals per quarter of the hero sample's range.
+pub(super) const QUARTER_KNOTS: usize = VISIBLE_KNOTS / N_LANES;
+
+impl LaneSample {
+    /// The sample of hero sample `u` (`[0, 1)`; clamped, NaN counts as 0).
+    #[inline]
+    pub fn new(u: f32) -> Self {
+        let x = sanitize_u(u) * VISIBLE_KNOTS as f32;
+        let i = (x as u32).min(VISIBLE_KNOTS as u32 - 1);
+        LaneSample {
+            interval: (i % QUARTER_KNOTS as u32) as u16,
+            hero: (i / QUARTER_KNOTS as u32) as u16,
+            f: x - i as f32,
+        }
+    }
+
+    /// The knot interval `e` of lane 0 (lane `ℓ`'s is `e + ℓ·N/4`), `0 ≤ e < N/4`.
+    #[inline]
+    pub fn interval(&self) -> usize {
+        self.interval as usize
+    }
+
+    /// The position of every lane within its knot interval, in `[0, 1]`.
+    #[inline]
+    pub fn position(&self) -> f32 {
+        self.f
+    }
+
+    /// The lane that holds the hero wavelength.
+    #[inline]
+    pub fn hero(&self) -> usize {
+        self.hero as usize
+    }
+
+    /// The four wavelengths, nm, in quarter order.
+    pub fn lambda(&self) -> Vec4 {
+        let t = &*VISIBLE_TABLE;
+        let i = self.knots();
+        let a = Vec4::from_array(i.map(|i| t.lambda[i]));
+        let b = Vec4::from_array(i.map(|i| t.lambda[i + 1]));
+        (a + self.f * (b - a)).clamp(Vec4::splat(LAMBDA_MIN), Vec4::splat(LAMBDA_MAX))
+    }
+
+    /// The density (1/nm) each lane was sampled with, in quarter order.
+    pub fn pdf(&self) -> Vec4 {
+        let t = &*VISIBLE_TABLE;
+        Vec4::from_array(self.knots().map(|i| t.pdf[i]))
+    }
+
+    /// Knot intervals per lane: [`interval`](Self::interval) is below this.
+    pub const INTERVALS: usize = QUARTER_KNOTS;
+
+    /// The lanes' wavelengths (nm, quarter order) at the start of knot interval `e` of lane 0
+    /// (`end` false) or at its end: [`lambda`](Self::lambda) is linear in
+    /// [`position`](Self::position) between the two.
+    pub fn interval_lambda(e: usize, end: bool) -> Vec4 {
+        let t = &*VISIBLE_TABLE;
+        Vec4::from_array(std::array::from_fn(|l| {
+            t.lambda[e.min(QUARTER_KNOTS - 1) + l * QUARTER_KNOTS + end as usize]
+        }))
+    }
+
+    /// The knot interval of each lane.
+    fn knots(&self) -> [usize; N_LANES] {
+        std::array::from_fn(|l| self.interval as usize + l * QUARTER_KNOTS)
+    }
+}
+
+/// The knots `λ_i` (nm) at the start and end of knot interval `i` of
+/// [`Wavelengths::sample_visible`]'s table, and the density on it (1/nm).
+pub(super) fn visible_interval(i: usize) -> (f32, f32, f32) {
+    let t = &*VISIBLE_TABLE;
+    (t.lambda[i], t.lambda[i + 1], t.pdf[i])
 }
 
 /// `(T₀, T₁) = (tanh(B(λ_min − C)), tanh(B(λ_max − C)))`, computed once.

@@ -1,0 +1,261 @@
+//! The spectral mode's per-path fast path: everything a path needs at the four wavelengths of
+//! a [`LaneSample`] — the Smits basis spectra and D65 (for RGB inputs) and the linear-sRGB
+//! matching functions over the sampling density (for the path's final colour) — tabulated per
+//! knot interval of [`Wavelengths::sample_visible`]'s inverse CDF ([`LaneTable`]).
+//!
+//! A [`LaneSample`]'s four lanes share one knot-interval position `f`, so each quantity is one
+//! 4-wide `v₀ + f·Δv` from one row of the table: a path carries 8 bytes instead of its
+//! wavelengths and a [`LaneBasis`] (192 bytes), and does no per-lane table
+//! lookup, index arithmetic or transpose.
+//!
+//! **What is interpolated.** Within a knot interval the sampled wavelength is linear in `f`
+//! (the inverse CDF is piecewise linear), so the table's rows are the spectra at the interval's
+//! two end knots and the renderer uses each spectrum interpolated linearly between the knots
+//! (0.06–1.06 nm apart) instead of on its own 1 nm (CMFs), 10 nm (basis) or 5 nm (D65) grid.
+//! Where a grid point falls inside an interval this differs from
+//! [`LaneBasis`] by at most a quarter of the interval times the change of
+//! slope there — measured over every interval: 1.1·10⁻⁴ for albedo spectra (≤ 1), 2.4·10⁻³ for
+//! D65 (which peaks near 1.2 and has the sharpest kinks), 2.2·10⁻⁴ relative on a path's colour;
+//! a constant environment still renders as its RGB within 10⁻³ (tested). The renderer's
+//! spectra are thus these knot-interpolated ones, consistently for every lane. The sampling
+//! density is constant on each interval, so the matching functions over the density
+//! interpolate exactly as the matching functions do.
+
+use super::cie::CIE_Y_INTEGRAL;
+use super::color::XYZ_TO_LINEAR_SRGB;
+use super::upsample::{clamp_albedo, smits_terms, split_illuminant, LaneBasis};
+use super::wavelengths::{visible_interval, LaneSample, Wavelengths, N_LANES, QUARTER_KNOTS};
+use glam::{Vec3, Vec4};
+use std::sync::LazyLock;
+
+/// A quantity across the four lanes at the start of a knot interval and its change across it.
+type Ramp = [Vec4; 2];
+
+#[inline]
+fn at(r: &Ramp, f: f32) -> Vec4 {
+    r[0] + r[1] * f
+}
+
+/// One knot interval's row (lanes in quarter order).
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(32))]
+struct Row {
+    /// The six Smits basis spectra (cyan, magenta, yellow, red, green, blue).
+    basis: [Ramp; 6],
+    /// D65 with unit luminance.
+    d65: Ramp,
+    /// `(r̄, ḡ, b̄)(λ) / (4·pdf(λ)·∫ȳ)` with `(r̄, ḡ, b̄) = XYZ_TO_LINEAR_SRGB·(x̄, ȳ, z̄)`: a
+    /// path's linear sRGB is `Σ_lanes L·(r̄, ḡ, b̄)/(4·pdf·∫ȳ)`, the estimator of
+    /// [`to_xyz`](super::to_xyz) followed by [`xyz_to_linear_srgb`](super::xyz_to_linear_srgb).
+    rgb: [Ramp; 3],
+}
+
+/// The per-knot-interval table of [`LaneSample`]s' spectra (module doc): 1024 rows of 352
+/// bytes, built once per process from [`LaneBasis`] at the knots.
+#[derive(Debug)]
+pub struct LaneTable {
+    rows: Vec<Row>,
+}
+
+static TABLE: LazyLock<LaneTable> = LazyLock::new(LaneTable::build);
+
+impl LaneTable {
+    /// The table (built on first use, ≈ 1 ms after the basis fit).
+    pub fn get() -> &'static LaneTable {
+        &TABLE
+    }
+
+    fn build() -> LaneTable {
+        let at_knots = |end: usize, e: usize| -> (LaneBasis, Vec4) {
+            let knots: [(f32, f32, f32); N_LANES] =
+                std::array::from_fn(|l| visible_interval(e + l * QUARTER_KNOTS));
+            let lambda = knots.map(|k| if end == 0 { k.0 } else { k.1 });
+            let pdf = knots.map(|k| k.2);
+            let lanes = LaneBasis::new(&Wavelengths::from_parts(lambda, pdf));
+            (lanes, Vec4::from_array(pdf))
+        };
+        let norm = 1.0 / (N_LANES as f32 * CIE_Y_INTEGRAL);
+        let rows = (0..QUARTER_KNOTS)
+            .map(|e| {
+                let ((a, pdf), (b, _)) = (at_knots(0, e), at_knots(1, e));
+                let ramp = |x: Vec4, y: Vec4| [x, y - x];
+                // Per channel across the lanes: (M·cmf_l)_c / (4·pdf_l·∫ȳ).
+                let rgb = |lanes: &LaneBasis| -> [Vec4; 3] {
+                    let m: [Vec3; N_LANES] = lanes.cmf.map(|c| XYZ_TO_LINEAR_SRGB * c * norm);
+                    std::array::from_fn(|c| Vec4::from_array(m.map(|v| v[c])) / pdf)
+                };
+                let (ra, rb) = (rgb(&a), rgb(&b));
+                Row {
+                    basis: std::array::from_fn(|k| ramp(a.basis[k], b.basis[k])),
+                    d65: ramp(a.d65, b.d65),
+                    rgb: std::array::from_fn(|c| ramp(ra[c], rb[c])),
+                }
+            })
+            .collect();
+        LaneTable { rows }
+    }
+
+    #[inline]
+    fn row(&self, s: &LaneSample) -> &Row {
+        &self.rows[s.interval()]
+    }
+
+    /// Reflectance-type RGB at the lanes of `s`: [`LaneBasis::albedo`](super::LaneBasis::albedo)
+    /// on this table's spectra.
+    #[inline]
+    pub fn albedo(&self, s: &LaneSample, rgb: Vec3) -> Vec4 {
+        self.unit_albedo(self.row(s), s.position(), clamp_albedo(rgb))
+    }
+
+    /// Illuminant-type RGB at the lanes of `s`:
+    /// [`LaneBasis::illuminant`](super::LaneBasis::illuminant) on this table's spectra.
+    #[inline]
+    pub fn illuminant(&self, s: &LaneSample, rgb: Vec3) -> Vec4 {
+        let (m, unit) = split_illuminant(rgb);
+        let (row, f) = (self.row(s), s.position());
+        self.unit_albedo(row, f, unit) * (at(&row.d65, f) * m)
+    }
+
+    #[inline]
+    fn unit_albedo(&self, row: &Row, f: f32, rgb: Vec3) -> Vec4 {
+        let (w, [(k1, w1), (k2, w2)]) = smits_terms(rgb);
+        Vec4::splat(w) + at(&row.basis[k1], f) * w1 + at(&row.basis[k2], f) * w2
+    }
+
+    /// A path's linear sRGB from its lanes' radiance: the hero-wavelength estimator
+    /// `XYZ_TO_LINEAR_SRGB · Σ_l L_l·(x̄, ȳ, z̄)(λ_l)/pdf_l / (4·∫ȳ)` ([`to_xyz`](super::to_xyz)).
+    /// With `hero_only` (the secondary wavelengths were terminated) only the hero lane counts,
+    /// with 4 times the weight — its pdf divided by 4, as
+    /// [`Wavelengths::terminate_secondary`] does.
+    #[inline]
+    pub fn to_linear_srgb(&self, s: &LaneSample, radiance: Vec4, hero_only: bool) -> Vec3 {
+        let l = if hero_only {
+            hero_lane(s) * (N_LANES as f32 * radiance)
+        } else {
+            radiance
+        };
+        let (row, f) = (self.row(s), s.position());
+        Vec3::new(
+            l.dot(at(&row.rgb[0], f)),
+            l.dot(at(&row.rgb[1], f)),
+            l.dot(at(&row.rgb[2], f)),
+        )
+    }
+}
+
+/// 1 in the hero's lane of `s`, 0 in the others.
+#[inline]
+pub fn hero_lane(s: &LaneSample) -> Vec4 {
+    let h = s.hero();
+    Vec4::from_array(std::array::from_fn(|l| if l == h { 1.0 } else { 0.0 }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+    use crate::spectrum::{to_xyz, xyz_to_linear_srgb};
+
+    /// The sample's wavelengths in quarter order, and its spectra through [`LaneBasis`].
+    fn reference(s: &LaneSample) -> (Wavelengths, LaneBasis) {
+        let wl = Wavelengths::from_parts(s.lambda().to_array(), s.pdf().to_array());
+        (wl, LaneBasis::new(&wl))
+    }
+
+    fn random_rgb(rng: &mut Rng, scale: f32) -> Vec3 {
+        Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * scale
+    }
+
+    /// The table's spectra against [`LaneBasis`] at the same wavelengths (module doc): albedo
+    /// (≤ 1) within 2·10⁻⁴, illuminants of RGB ≤ 1 (D65 peaks near 1.2) within 3·10⁻³, the
+    /// colour estimate within 3·10⁻⁴ relative.
+    #[test]
+    fn table_matches_lane_basis() {
+        let table = LaneTable::get();
+        let mut rng = Rng::new(11, 0);
+        let (mut worst_albedo, mut worst_illuminant, mut worst_rgb) = (0.0f32, 0.0f32, 0.0f32);
+        for i in 0..20_000 {
+            // Every knot interval's ends, and random positions.
+            let u = if i < 8192 {
+                (i / 2) as f32 / 4096.0 + (i % 2) as f32 * (0.999 / 4096.0)
+            } else {
+                rng.uniform()
+            };
+            let s = LaneSample::new(u);
+            let (wl, lanes) = reference(&s);
+            let rgb = random_rgb(&mut rng, 1.0);
+            worst_albedo = worst_albedo.max(
+                (table.albedo(&s, rgb) - lanes.albedo(rgb))
+                    .abs()
+                    .max_element(),
+            );
+            worst_illuminant = worst_illuminant.max(
+                (table.illuminant(&s, rgb) - lanes.illuminant(rgb))
+                    .abs()
+                    .max_element(),
+            );
+            let radiance = lanes.illuminant(rgb);
+            let expected = xyz_to_linear_srgb(to_xyz(radiance, &wl));
+            let got = table.to_linear_srgb(&s, radiance, false);
+            let scale = expected.abs().max_element().max(1e-3);
+            worst_rgb = worst_rgb.max((got - expected).abs().max_element() / scale);
+        }
+        // Measured: 1.1e-4, 2.4e-3 and 2.2e-4.
+        assert!(worst_albedo < 2e-4, "albedo off by {worst_albedo}");
+        assert!(
+            worst_illuminant < 3e-3,
+            "illuminant off by {worst_illuminant}"
+        );
+        assert!(worst_rgb < 3e-4, "colour off by {worst_rgb} relative");
+    }
+
+    /// Termination: only the hero lane counts, as `to_xyz` with the terminated pdfs.
+    #[test]
+    fn hero_only_matches_terminated_wavelengths() {
+        let table = LaneTable::get();
+        for &u in &[0.03, 0.3, 0.55, 0.8, 0.9999] {
+            let s = LaneSample::new(u);
+            let mut wl = Wavelengths::sample_visible(u);
+            let radiance_hero_first = Vec4::new(0.7, 0.2, 0.5, 0.9);
+            // The same radiance in quarter order.
+            let mut quarter = [0.0; 4];
+            for j in 0..4 {
+                quarter[(s.hero() + j) % 4] = radiance_hero_first[j];
+            }
+            wl.terminate_secondary();
+            let expected = xyz_to_linear_srgb(LaneBasis::new(&wl).to_xyz(radiance_hero_first, &wl));
+            let got = table.to_linear_srgb(&s, Vec4::from_array(quarter), true);
+            assert!(
+                (got - expected).abs().max_element() < 5e-4 * expected.abs().max_element(),
+                "u {u}: {got} vs {expected}"
+            );
+            assert_eq!(hero_lane(&s)[s.hero()], 1.0);
+            assert_eq!(hero_lane(&s).element_sum(), 1.0);
+        }
+    }
+
+    /// A constant environment of RGB c, seen directly by stratified samples, averages to c.
+    #[test]
+    fn constant_environment_renders_as_its_rgb() {
+        let table = LaneTable::get();
+        for rgb in [
+            Vec3::ONE,
+            Vec3::new(0.9, 0.4, 0.1),
+            Vec3::new(0.05, 0.2, 3.0),
+        ] {
+            let n = 65_536;
+            let mut sum = Vec3::ZERO.as_dvec3();
+            for i in 0..n {
+                let s = LaneSample::new((i as f32 + 0.5) / n as f32);
+                sum += table
+                    .to_linear_srgb(&s, table.illuminant(&s, rgb), false)
+                    .as_dvec3();
+            }
+            let mean = (sum / n as f64).as_vec3();
+            assert!(
+                ((mean - rgb).abs() / rgb.max_element()).max_element() < 1e-3,
+                "{rgb}: {mean}"
+            );
+        }
+    }
+}
