@@ -183,10 +183,12 @@ pub fn render<T: Traverse>(
     settings: &RenderSettings,
     control: &RenderControl<'_>,
 ) -> RenderOutput {
-    if settings.mode == Mode::Spectral {
-        // One-time set-up outside the render clock, like the scene's loading.
-        LaneTable::get();
-    }
+    // One-time set-up outside the render clock, like the scene's loading (and only where
+    // needed: building the table fits the Smits basis, ≈ 25 ms).
+    let lanes = match settings.mode {
+        Mode::Spectral => Some(LaneTable::get()),
+        Mode::Rgb => None,
+    };
     let start = Instant::now();
     let (w, h) = (settings.width, settings.height);
     // The film is kept tile by tile during the render, so that every pass merges its samples
@@ -208,6 +210,7 @@ pub fn render<T: Traverse>(
         strata: ((settings.spp as f64).sqrt() as u32).max(1),
         offset_floor: 1e-6 * scene.bounds().radius().max(1e-3),
         rgb_media: &rgb_media,
+        lanes,
         media_table: match settings.mode {
             Mode::Spectral => Some(MediaTable::new(&scene.media, scene.unit_m)),
             Mode::Rgb => None,
@@ -269,6 +272,8 @@ struct Context<'a, T: Traverse> {
     strata: u32,
     offset_floor: f32,
     rgb_media: &'a [MediumSample],
+    /// Spectral mode: the spectra at the paths' wavelengths.
+    lanes: Option<&'static LaneTable>,
     /// Spectral mode: the media tabulated for fast evaluation at a path's wavelengths.
     media_table: Option<MediaTable>,
 }
@@ -322,19 +327,16 @@ impl<T: Traverse> Context<'_, T> {
         let pixels: Vec<(u32, u32)> = (y0..y0 + th)
             .flat_map(|y| (x0..x0 + tw).map(move |x| (x, y)))
             .collect();
-        let lane_table = LaneTable::get();
         for (c, chunk) in pixels.chunks(BATCH_PIXELS).enumerate() {
             self.trace_batch(&mut batch, chunk, samples.clone(), &strata, &mut tile.rays);
             // Each pixel adds its samples in sample order.
             let first = c * BATCH_PIXELS;
             for (k, l) in batch.radiance.iter().enumerate() {
-                let rgb = match settings.mode {
-                    Mode::Rgb => l.truncate(),
-                    Mode::Spectral => lane_table.to_linear_srgb(
-                        &batch.samples[k],
-                        *l,
-                        batch.active[k] != Vec4::ONE,
-                    ),
+                let rgb = match self.lanes {
+                    None => l.truncate(),
+                    Some(table) => {
+                        table.to_linear_srgb(&batch.samples[k], *l, batch.active[k] != Vec4::ONE)
+                    }
                 };
                 let px = first + k / spp;
                 if rgb.is_finite() {
@@ -418,9 +420,9 @@ impl<T: Traverse> Context<'_, T> {
             self.accel
                 .intersect_many(&batch.rays, &mut batch.hits[..len]);
             self.shade_wave(batch, counts);
-            // The next wave: reflections, then refractions.
+            // The next wave: reflections (the buffer itself, swapped in), then refractions.
             batch.wave.clear();
-            batch.wave.append(&mut batch.reflected);
+            std::mem::swap(&mut batch.wave, &mut batch.reflected);
             batch.wave.append(&mut batch.refracted);
             batch.rays.clear();
             batch.rays.extend(batch.wave.iter().map(|s| s.ray));
@@ -432,12 +434,11 @@ impl<T: Traverse> Context<'_, T> {
             .extend(batch.escapes.iter().map(|e| e.dir));
         batch.escape_rgb.resize(batch.escapes.len(), Vec3::ZERO);
         let env = &self.scene.environment;
-        let lane_table = LaneTable::get();
         env.radiance_many(&batch.escape_dirs, &mut batch.escape_rgb);
         for (e, &rgb) in batch.escapes.iter().zip(&batch.escape_rgb) {
-            let l = match settings.mode {
-                Mode::Rgb => Vec4::from((rgb, 0.0)),
-                Mode::Spectral => lane_table.illuminant(&batch.samples[e.path as usize], rgb),
+            let l = match self.lanes {
+                None => Vec4::from((rgb, 0.0)),
+                Some(table) => table.illuminant(&batch.samples[e.path as usize], rgb),
             };
             batch.radiance[e.path as usize] += e.weight * l;
         }
@@ -447,19 +448,18 @@ impl<T: Traverse> Context<'_, T> {
     /// vertex emits to its path's radiance and queuing the next wave.
     fn shade_wave(&self, batch: &mut Batch<'_>, counts: &mut RayCounts) {
         let settings = self.settings;
-        let lane_table = LaneTable::get();
         let mut current = u32::MAX;
         for (seg, hit) in batch.wave.iter().zip(&batch.hits) {
             let k = seg.path as usize;
-            let colour = match settings.mode {
-                Mode::Rgb => Colour::Rgb,
-                Mode::Spectral => {
+            let colour = match self.lanes {
+                None => Colour::Rgb,
+                Some(table) => {
                     if seg.path != current {
                         // The lazily evaluated media belong to one path at a time.
                         batch.media.start_path(batch.samples[k]);
                         current = seg.path;
                     }
-                    Colour::Spectral(lane_table, batch.samples[k])
+                    Colour::Spectral(table, batch.samples[k])
                 }
             };
             let out = WaveOut {
