@@ -875,3 +875,60 @@ impl Event {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::media::{MediaLibrary, Medium};
+
+    /// The per-interval media table against the media evaluated directly at a sample's
+    /// wavelengths: gold (complex, measured), BK7 (dispersive), Merlot (absorbing), glass and
+    /// air (constant). Within 3·10⁻³ relative: the table interpolates linearly across a knot
+    /// interval that may contain a kink of the medium's own data (BK7's steep σa near 365 nm is
+    /// off by 1.3·10⁻³ there).
+    #[test]
+    fn media_table_matches_the_media_at_the_lanes() {
+        let lib = MediaLibrary::builtin();
+        let names = ["gold", "BK7", "MerlotWine", "glass"];
+        let mut media: Vec<Medium> = vec![Medium::air()];
+        media.extend(names.iter().map(|n| lib.medium(n).expect(n).clone()));
+        let unit_m = 0.01;
+        let table = MediaTable::new(&media, unit_m);
+        assert!(table.is_constant(0) && table.is_constant(4));
+        assert!(!table.is_constant(1) && !table.is_constant(2) && !table.is_constant(3));
+        let mut rng = Rng::new(3, 0);
+        for i in 0..4000 {
+            let u = if i < 8 { i as f32 / 8.0 } else { rng.uniform() };
+            let s = LaneSample::new(u);
+            let lambda = s.lambda().to_array();
+            for (id, m) in media.iter().enumerate() {
+                let got = table.sample(id, &s);
+                let want = MediumSample::new(m, lambda, unit_m);
+                let close = |a: Vec4, b: Vec4| {
+                    ((a - b).abs() / b.abs().max(Vec4::splat(1e-3))).max_element() < 3e-3
+                };
+                assert!(
+                    close(got.n, want.n),
+                    "{id} n at {lambda:?}: {} {}",
+                    got.n,
+                    want.n
+                );
+                assert!(
+                    close(got.k, want.k),
+                    "{id} k at {lambda:?}: {} {}",
+                    got.k,
+                    want.k
+                );
+                assert!(
+                    close(got.sigma_a, want.sigma_a),
+                    "{id} σa at {lambda:?}: {} {}",
+                    got.sigma_a,
+                    want.sigma_a
+                );
+                assert_eq!(got.absorbing, want.absorbing, "{id}");
+            }
+        }
+        assert!(table.sample(2, &LaneSample::new(0.3)).dispersive);
+        assert!(!table.sample(4, &LaneSample::new(0.3)).dispersive);
+    }
+}
