@@ -68,9 +68,14 @@ impl Permutation {
             i &= w;
             i ^= i >> 5;
             if i < n {
-                // (i + key) mod n, with i and the rotation both below n.
-                let j = i + self.rotation;
-                return if j >= n { j - n } else { j };
+                // (i + key) mod n, with i and the rotation both below n (and no overflow for
+                // n ≥ 2³¹).
+                let rest = n - self.rotation;
+                return if i >= rest {
+                    i - rest
+                } else {
+                    i + self.rotation
+                };
             }
         }
     }
@@ -183,6 +188,16 @@ mod tests {
                     seen[j as usize] = true;
                 }
             }
+        }
+        // Near u32::MAX the rotation must not overflow: distinct values below n.
+        for n in [u32::MAX, u32::MAX - 1, (1 << 31) + 1] {
+            let p = Permutation::new(n, u32::MAX - 7);
+            let v: Vec<u32> = (0..64).map(|i| p.get(i)).collect();
+            assert!(v.iter().all(|&j| j < n), "n {n}");
+            let mut d = v.clone();
+            d.sort_unstable();
+            d.dedup();
+            assert_eq!(d.len(), v.len(), "n {n}");
         }
         // Different keys give different orders.
         let a: Vec<u32> = (0..16).map(|i| Permutation::new(16, 1).get(i)).collect();

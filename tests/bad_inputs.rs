@@ -291,9 +291,9 @@ fn huge_spp_does_not_allocate_per_sample() {
     }
 }
 
-/// The largest `--spp` (u32::MAX). Ignored until the integrator's stratification stops
-/// overflowing: `strata * strata` in `src/integrator/mod.rs` is 65536² = 2³² there (a panic in
-/// debug builds, no stratification in release); see docs/robustness.md.
+/// The largest `--spp` (u32::MAX): the film strata (`strata²` = 65536² = 2³², compared in u64)
+/// and the per-pixel permutation of the wavelength strata (`rng::Permutation`) must not
+/// overflow — a panic in this debug build.
 #[cfg(target_os = "linux")]
 #[test]
 fn largest_spp_renders() {

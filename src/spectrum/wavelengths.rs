@@ -72,8 +72,9 @@ impl Wavelengths {
     /// The inverse CDF is tabulated at 4097 knots `λ_i = F⁻¹(i/4096)` (in f64, once) and
     /// interpolated linearly — no transcendental function per path. The density this samples is
     /// therefore piecewise constant, `p_i = (1/4096) / (λ_{i+1} − λ_i)` on knot interval `i`,
-    /// within 0.75 % of `p(λ)` (at the ends of the range, where the knots are up to 1.06 nm apart);
-    /// that exact density is the lane's `pdf`.
+    /// within 0.75 % of `p(λ)` (at the ends of the range, where the knots are up to 1.06 nm
+    /// apart); that exact density is the lane's `pdf`. These are the wavelengths of
+    /// [`LaneSample::new`]`(u)` (the renderer's form), reordered hero first.
     pub fn sample_visible(u: f32) -> Self {
         let s = LaneSample::new(u);
         // The lanes of `LaneSample` are in quarter order; the hero's comes first here.
