@@ -375,9 +375,11 @@ impl<T: Traverse> Context<'_, T> {
         batch.escapes.clear();
         for &(x, y) in pixels {
             let pixel = y as u64 * w as u64 + x as u64;
-            let key = crate::rng::mix64(pixel ^ settings.seed.rotate_left(32)) as u32;
-            // A per-pixel random order of the hero wavelength's strata.
-            let strata_order = crate::rng::Permutation::new(settings.spp, key);
+            // Spectral mode: a per-pixel random order of the hero wavelength's strata.
+            let strata_order = spectral.then(|| {
+                let key = crate::rng::mix64(pixel ^ settings.seed.rotate_left(32)) as u32;
+                crate::rng::Permutation::new(settings.spp, key)
+            });
             let first = batch.rays.len();
             // Film positions and random numbers per sample, then the rays four at a time.
             let (mut fx, mut fy) = ([0.0f32; MAX_PASS_SPP], [0.0f32; MAX_PASS_SPP]);
@@ -385,10 +387,10 @@ impl<T: Traverse> Context<'_, T> {
                 let mut rng = Rng::for_sample(settings.seed, pixel, s as u64);
                 let (jx, jy) = rng.uniform2();
                 (fx[i], fy[i]) = (x as f32 + ox + jx * size, y as f32 + oy + jy * size);
-                if spectral {
+                if let Some(order) = &strata_order {
                     // Hero wavelength stratified over the pixel's samples, in a per-pixel
                     // random order of the strata (independent of the film stratum).
-                    let stratum = strata_order.get(s);
+                    let stratum = order.get(s);
                     let u = (stratum as f32 + rng.uniform()) * inv_spp;
                     batch.samples.push(LaneSample::new(u));
                 }

@@ -768,13 +768,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         }
         // The direction follows the mean real index ratio of the active lanes (one lane once
         // terminated; in RGB mode the three channels share a direction).
-        let (mut ni, mut nt) = (0.0, 0.0);
-        for l in 0..4 {
-            let a = self.active[l] as f64;
-            ni += a * ni_lanes[l] as f64;
-            nt += a * nt_lanes[l] as f64;
-        }
-        let eta = (nt / ni) as f32;
+        let eta = (nt_lanes * self.active).element_sum() / (ni_lanes * self.active).element_sum();
         let wo = -ray.dir;
         // Normals on the incident side: geometric, and shading if it is consistent — its
         // reflection must stay on the incident side of the geometric surface and its refraction
