@@ -928,13 +928,13 @@ impl Report {
             top.draw(&Text::new(
                 title.clone(),
                 (10, 8),
-                (crate::chart::FONT, 18).into_font(),
+                (crate::chart::FONT, crate::chart::TITLE).into_font(),
             ))
             .map_err(|x| e(&x))?;
             top.draw(&Text::new(
                 sub.clone(),
                 (10, 34),
-                (crate::chart::FONT, 13).into_font(),
+                (crate::chart::FONT, crate::chart::SUBTITLE).into_font(),
             ))
             .map_err(|x| e(&x))?;
             let panels = body.split_evenly((rows_n, cols));
@@ -958,7 +958,7 @@ impl Report {
                     if *threads == 1 { "" } else { "s" }
                 );
                 let mut chart = ChartBuilder::on(panel)
-                    .caption(caption, (crate::chart::FONT, 15))
+                    .caption(caption, (crate::chart::FONT, crate::chart::CAPTION))
                     .margin(8)
                     .x_label_area_size(28)
                     .y_label_area_size(44)
@@ -976,8 +976,8 @@ impl Report {
                         }
                         SegmentValue::Last => String::new(),
                     })
-                    .label_style((crate::chart::FONT, 11))
-                    .axis_desc_style((crate::chart::FONT, 12))
+                    .label_style((crate::chart::FONT, crate::chart::LABEL))
+                    .axis_desc_style((crate::chart::FONT, crate::chart::AXIS))
                     .draw()
                     .map_err(|x| e(&x))?;
                 chart
@@ -998,12 +998,11 @@ impl Report {
                         Text::new(
                             format!("{:.1}", r.timing.mrays()),
                             (SegmentValue::CenterOf(i), r.timing.mrays() + 0.02 * ymax),
-                            TextStyle::from((crate::chart::FONT, 11).into_font()).pos(
-                                plotters::style::text_anchor::Pos::new(
+                            TextStyle::from((crate::chart::FONT, crate::chart::LABEL).into_font())
+                                .pos(plotters::style::text_anchor::Pos::new(
                                     plotters::style::text_anchor::HPos::Center,
                                     plotters::style::text_anchor::VPos::Bottom,
-                                ),
-                            ),
+                                )),
                         )
                     }))
                     .map_err(|x| e(&x))?;

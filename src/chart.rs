@@ -13,6 +13,17 @@ const DEJAVU_SANS: &[u8] = include_bytes!("../models/fonts/DejaVuSans.ttf");
 /// The font family name charts use.
 pub const FONT: &str = "sans-serif";
 
+/// Text sizes of the charts, pixels: titles, subtitles, panel captions, tick and value labels,
+/// axis descriptions. All even on purpose: plotters 0.3.7 puts each glyph at
+/// `(size / 2 + top) as i32`, which rounds toward zero, so at an odd size glyphs reaching above
+/// the middle of the line move down half a pixel and the others up half a pixel — the decimal
+/// point of "48.9" sat a pixel above the digits' baseline and read as "48·9".
+pub const TITLE: u32 = 18;
+pub const SUBTITLE: u32 = 14;
+pub const CAPTION: u32 = 16;
+pub const LABEL: u32 = 12;
+pub const AXIS: u32 = 12;
+
 /// Registers the embedded font with plotters (once per process).
 pub fn init_fonts() {
     static ONCE: Once = Once::new();
@@ -97,5 +108,37 @@ mod tests {
             .any(|p| p.0[0] < 80 && p.0[1] < 80 && p.0[2] < 80));
         assert!(img.pixels().any(|p| p.0[0] > 200 && p.0[1] < 60));
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// The lowest inked row of `text` drawn alone at `(4, 4)`.
+    fn bottom_row(text: &str, size: u32) -> usize {
+        init_fonts();
+        let (w, h) = (64usize, 48usize);
+        let mut buf = vec![255u8; w * h * 3];
+        {
+            let root =
+                BitMapBackend::with_buffer(&mut buf, (w as u32, h as u32)).into_drawing_area();
+            root.draw(&Text::new(text, (4, 4), (FONT, size).into_font()))
+                .unwrap();
+            root.present().unwrap();
+        }
+        (0..h)
+            .rev()
+            .find(|&y| (0..w).any(|x| buf[(y * w + x) * 3] < 200))
+            .expect("some ink")
+    }
+
+    /// At every text size the charts use, a full stop sits on the digits' baseline (see
+    /// [`LABEL`]); at 11 px it did not.
+    #[test]
+    fn full_stops_sit_on_the_baseline() {
+        for size in [TITLE, SUBTITLE, CAPTION, LABEL, AXIS] {
+            assert_eq!(bottom_row(".", size), bottom_row("4", size), "{size} px");
+        }
+        assert_ne!(
+            bottom_row(".", 11),
+            bottom_row("4", 11),
+            "the odd-size offset"
+        );
     }
 }

@@ -1128,7 +1128,7 @@ pub fn write_chart(report: &RouletteReport, path: &Path) -> Result<()> {
             let hi = values.iter().cloned().fold(1.0, f64::max) * 2.0;
             let labels: Vec<String> = d.rows.iter().map(|r| r.strategy.label.clone()).collect();
             let mut chart = ChartBuilder::on(area)
-                .caption(&d.title, (FONT, 18))
+                .caption(&d.title, (FONT, crate::chart::TITLE))
                 .margin(12)
                 .x_label_area_size(40)
                 .y_label_area_size(60)
@@ -1148,7 +1148,7 @@ pub fn write_chart(report: &RouletteReport, path: &Path) -> Result<()> {
                 })
                 .y_label_formatter(&|v| tick(*v))
                 .y_desc("efficiency relative to RR, no splitting")
-                .label_style((FONT, 12))
+                .label_style((FONT, crate::chart::LABEL))
                 .draw()
                 .map_err(|x| e(&x))?;
             for (k, (name, colour)) in [("from the MSE", colours[0]), ("per-pixel", colours[1])]
@@ -1187,7 +1187,7 @@ pub fn write_chart(report: &RouletteReport, path: &Path) -> Result<()> {
                 .map_err(|x| e(&x))?;
             chart
                 .configure_series_labels()
-                .label_font((FONT, 12))
+                .label_font((FONT, crate::chart::LABEL))
                 .background_style(WHITE.mix(0.8))
                 .border_style(BLACK)
                 .position(SeriesLabelPosition::UpperLeft)
@@ -1206,7 +1206,10 @@ pub fn write_chart(report: &RouletteReport, path: &Path) -> Result<()> {
         let hi = ys.fold(0.0, f64::max).max(g.background_luminance) * 2.0;
         let xmax = pts.iter().map(|p| p.0).fold(1.0, f64::max) * 1.5;
         let mut chart = ChartBuilder::on(&areas[2])
-            .caption("Roulette check: the glass elephant disappears", (FONT, 18))
+            .caption(
+                "Roulette check: the glass elephant disappears",
+                (FONT, crate::chart::TITLE),
+            )
             .margin(12)
             .x_label_area_size(40)
             .y_label_area_size(60)
@@ -1218,7 +1221,7 @@ pub fn write_chart(report: &RouletteReport, path: &Path) -> Result<()> {
             .y_label_formatter(&|v| tick(*v))
             .x_desc("maximum depth")
             .y_desc("mean |L − L_background| over the elephant")
-            .label_style((FONT, 12))
+            .label_style((FONT, crate::chart::LABEL))
             .draw()
             .map_err(|x| e(&x))?;
         for (k, (name, colour)) in [
@@ -1243,7 +1246,7 @@ pub fn write_chart(report: &RouletteReport, path: &Path) -> Result<()> {
         }
         chart
             .configure_series_labels()
-            .label_font((FONT, 12))
+            .label_font((FONT, crate::chart::LABEL))
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK)
             .position(SeriesLabelPosition::UpperRight)
