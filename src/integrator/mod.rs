@@ -6,9 +6,11 @@
 //! **Modes.** In RGB mode (what the course framework did) a path carries R, G, B and media are
 //! evaluated at 700, 550, 425 nm. In spectral mode (the default) a path carries four
 //! wavelengths — a hero wavelength, stratified over the pixel's samples, and three rotated
-//! companions ([`crate::spectrum::Wavelengths`]); media are evaluated at those wavelengths, RGB
-//! inputs are upsampled (Smits 1999; illuminants × D65), and each path's radiance goes through
-//! the CIE 1931 colour-matching functions to XYZ and then linear sRGB.
+//! companions, carried as one [`crate::spectrum::LaneSample`]; media are evaluated at those
+//! wavelengths, RGB inputs are upsampled (Smits 1999; illuminants × D65), and each path's
+//! radiance goes through the CIE 1931 colour-matching functions (and the XYZ → linear sRGB
+//! matrix, folded into them) to linear sRGB — all from one row of the
+//! [`crate::spectrum::LaneTable`].
 
 pub mod path;
 
