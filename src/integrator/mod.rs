@@ -187,7 +187,7 @@ pub fn render<T: Traverse>(
 ) -> RenderOutput {
     // One-time set-up outside the render clock, like the scene's loading (and only where
     // needed: building the table fits the Smits basis, ≈ 25 ms).
-    let lanes = match settings.mode {
+    let lane_table = match settings.mode {
         Mode::Spectral => Some(LaneTable::get()),
         Mode::Rgb => None,
     };
@@ -212,7 +212,7 @@ pub fn render<T: Traverse>(
         strata: ((settings.spp as f64).sqrt() as u32).max(1),
         offset_floor: 1e-6 * scene.bounds().radius().max(1e-3),
         rgb_media: &rgb_media,
-        lanes,
+        lane_table,
         media_table: match settings.mode {
             Mode::Spectral => Some(MediaTable::new(&scene.media, scene.unit_m)),
             Mode::Rgb => None,
@@ -275,7 +275,7 @@ struct Context<'a, T: Traverse> {
     offset_floor: f32,
     rgb_media: &'a [MediumSample],
     /// Spectral mode: the spectra at the paths' wavelengths.
-    lanes: Option<&'static LaneTable>,
+    lane_table: Option<&'static LaneTable>,
     /// Spectral mode: the media tabulated for fast evaluation at a path's wavelengths.
     media_table: Option<MediaTable>,
 }
@@ -334,7 +334,7 @@ impl<T: Traverse> Context<'_, T> {
             // Each pixel adds its samples in sample order.
             let first = c * BATCH_PIXELS;
             for (k, l) in batch.radiance.iter().enumerate() {
-                let rgb = match self.lanes {
+                let rgb = match self.lane_table {
                     None => l.truncate(),
                     Some(table) => {
                         table.to_linear_srgb(&batch.samples[k], *l, batch.active[k] != Vec4::ONE)
@@ -440,7 +440,7 @@ impl<T: Traverse> Context<'_, T> {
         let env = &self.scene.environment;
         env.radiance_many(&batch.escape_dirs, &mut batch.escape_rgb);
         for (e, &rgb) in batch.escapes.iter().zip(&batch.escape_rgb) {
-            let l = match self.lanes {
+            let l = match self.lane_table {
                 None => Vec4::from((rgb, 0.0)),
                 Some(table) => table.illuminant(&batch.samples[e.path as usize], rgb),
             };
@@ -455,7 +455,7 @@ impl<T: Traverse> Context<'_, T> {
         let mut current = u32::MAX;
         for (seg, hit) in batch.wave.iter().zip(&batch.hits) {
             let k = seg.path as usize;
-            let colour = match self.lanes {
+            let colour = match self.lane_table {
                 None => Colour::Rgb,
                 Some(table) => {
                     if seg.path != current {

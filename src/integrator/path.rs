@@ -185,15 +185,13 @@ impl MediaTable {
             let ends: Vec<(MediumSample, MediumSample)> =
                 (0..n_rows).map(|e| (at(e, false), at(e, true))).collect();
             let first_sample = ends[0].0;
-            let same = |s: &MediumSample| {
-                s.n == first_sample.n
-                    && s.k == first_sample.k
-                    && s.sigma_a == first_sample.sigma_a
-                    && s.n == Vec4::splat(s.n.x)
-                    && s.k == Vec4::splat(s.k.x)
-                    && s.sigma_a == Vec4::splat(s.sigma_a.x)
-            };
-            let constant = ends.iter().all(|(a, b)| same(a) && same(b));
+            // Constant: the same in every lane of the first sample, and every sample equal to it.
+            let s = &first_sample;
+            let uniform = s.n == Vec4::splat(s.n.x)
+                && s.k == Vec4::splat(s.k.x)
+                && s.sigma_a == Vec4::splat(s.sigma_a.x);
+            let equal = |t: &MediumSample| t.n == s.n && t.k == s.k && t.sigma_a == s.sigma_a;
+            let constant = uniform && ends.iter().all(|(a, b)| equal(a) && equal(b));
             dispersive.push(ends.iter().any(|(a, b)| a.dispersive || b.dispersive));
             first.push(first_sample);
             rows.push(if constant {
@@ -253,7 +251,7 @@ pub struct PathMedia<'a> {
     /// Spectral mode: the table to evaluate from, the path's wavelengths, and per medium the
     /// path (`epoch`) for which `samples` holds it. RGB mode: `None`, `samples` are final.
     table: Option<&'a MediaTable>,
-    lanes: LaneSample,
+    sample: LaneSample,
     evaluated: Vec<u32>,
     epoch: u32,
 }
@@ -264,7 +262,7 @@ impl<'a> PathMedia<'a> {
         PathMedia {
             samples: samples.to_vec(),
             table: None,
-            lanes: LaneSample::default(),
+            sample: LaneSample::default(),
             evaluated: Vec::new(),
             epoch: 0,
         }
@@ -276,16 +274,16 @@ impl<'a> PathMedia<'a> {
         PathMedia {
             samples: table.first.clone(),
             table: Some(table),
-            lanes: LaneSample::default(),
+            sample: LaneSample::default(),
             evaluated: vec![u32::MAX; table.first.len()],
             epoch: 0,
         }
     }
 
-    /// Starts a path at wavelengths `lanes`: earlier evaluations become stale.
+    /// Starts a path at wavelengths `sample`: earlier evaluations become stale.
     #[inline]
-    pub fn start_path(&mut self, lanes: LaneSample) {
-        self.lanes = lanes;
+    pub fn start_path(&mut self, sample: LaneSample) {
+        self.sample = sample;
         self.epoch = self.epoch.wrapping_add(1);
         if self.epoch == u32::MAX {
             // Never confuse a stale entry with the current path after wrapping around.
@@ -300,7 +298,7 @@ impl<'a> PathMedia<'a> {
         let id = id as usize;
         if let Some(table) = self.table {
             if !table.is_constant(id) && self.evaluated[id] != self.epoch {
-                self.samples[id] = table.sample(id, &self.lanes);
+                self.samples[id] = table.sample(id, &self.sample);
                 self.evaluated[id] = self.epoch;
             }
         }
@@ -324,9 +322,8 @@ pub struct PathTracer<'a, 'm, T: Traverse> {
     accel: &'a T,
     media: &'a mut PathMedia<'m>,
     colour: Colour<'a>,
-    /// Lanes that carry radiance: RGB (1, 1, 1, 0); spectral (1, 1, 1, 1), or (1, 0, 0, 0)
-    /// or the hero's lane alone once a dispersive refraction has terminated the secondary
-    /// wavelengths.
+    /// Lanes that carry radiance: RGB (1, 1, 1, 0); spectral (1, 1, 1, 1), or the hero's lane
+    /// alone once a dispersive refraction has terminated the secondary wavelengths.
     active: Vec4,
     max_depth: u32,
     split: u32,

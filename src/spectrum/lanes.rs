@@ -24,7 +24,7 @@
 use super::cie::CIE_Y_INTEGRAL;
 use super::color::XYZ_TO_LINEAR_SRGB;
 use super::upsample::{clamp_albedo, smits_terms, split_illuminant, LaneBasis};
-use super::wavelengths::{visible_interval, LaneSample, Wavelengths, N_LANES, QUARTER_KNOTS};
+use super::wavelengths::{LaneSample, Wavelengths, N_LANES};
 use glam::{Vec3, Vec4};
 use std::sync::LazyLock;
 
@@ -34,6 +34,13 @@ type Ramp = [Vec4; 2];
 #[inline]
 fn at(r: &Ramp, f: f32) -> Vec4 {
     r[0] + r[1] * f
+}
+
+/// The Smits combination of an RGB already in `[0, 1]³` from `row` at position `f`.
+#[inline]
+fn unit_albedo(row: &Row, f: f32, rgb: Vec3) -> Vec4 {
+    let (w, [(k1, w1), (k2, w2)]) = smits_terms(rgb);
+    Vec4::splat(w) + at(&row.basis[k1], f) * w1 + at(&row.basis[k2], f) * w2
 }
 
 /// One knot interval's row (lanes in quarter order).
@@ -66,18 +73,15 @@ impl LaneTable {
     }
 
     fn build() -> LaneTable {
-        let at_knots = |end: usize, e: usize| -> (LaneBasis, Vec4) {
-            let knots: [(f32, f32, f32); N_LANES] =
-                std::array::from_fn(|l| visible_interval(e + l * QUARTER_KNOTS));
-            let lambda = knots.map(|k| if end == 0 { k.0 } else { k.1 });
-            let pdf = knots.map(|k| k.2);
-            let lanes = LaneBasis::new(&Wavelengths::from_parts(lambda, pdf));
-            (lanes, Vec4::from_array(pdf))
-        };
         let norm = 1.0 / (N_LANES as f32 * CIE_Y_INTEGRAL);
-        let rows = (0..QUARTER_KNOTS)
+        let rows = (0..LaneSample::INTERVALS)
             .map(|e| {
-                let ((a, pdf), (b, _)) = (at_knots(0, e), at_knots(1, e));
+                let pdf = LaneSample::interval_pdf(e);
+                let at_knots = |end: bool| {
+                    let lambda = LaneSample::interval_lambda(e, end).to_array();
+                    LaneBasis::new(&Wavelengths::from_parts(lambda, pdf.to_array()))
+                };
+                let (a, b) = (at_knots(false), at_knots(true));
                 let ramp = |x: Vec4, y: Vec4| [x, y - x];
                 // Per channel across the lanes: (M·cmf_l)_c / (4·pdf_l·∫ȳ).
                 let rgb = |lanes: &LaneBasis| -> [Vec4; 3] {
@@ -104,7 +108,7 @@ impl LaneTable {
     /// on this table's spectra.
     #[inline]
     pub fn albedo(&self, s: &LaneSample, rgb: Vec3) -> Vec4 {
-        self.unit_albedo(self.row(s), s.position(), clamp_albedo(rgb))
+        unit_albedo(self.row(s), s.position(), clamp_albedo(rgb))
     }
 
     /// Illuminant-type RGB at the lanes of `s`:
@@ -113,13 +117,7 @@ impl LaneTable {
     pub fn illuminant(&self, s: &LaneSample, rgb: Vec3) -> Vec4 {
         let (m, unit) = split_illuminant(rgb);
         let (row, f) = (self.row(s), s.position());
-        self.unit_albedo(row, f, unit) * (at(&row.d65, f) * m)
-    }
-
-    #[inline]
-    fn unit_albedo(&self, row: &Row, f: f32, rgb: Vec3) -> Vec4 {
-        let (w, [(k1, w1), (k2, w2)]) = smits_terms(rgb);
-        Vec4::splat(w) + at(&row.basis[k1], f) * w1 + at(&row.basis[k2], f) * w2
+        unit_albedo(row, f, unit) * (at(&row.d65, f) * m)
     }
 
     /// A path's linear sRGB from its lanes' radiance: the hero-wavelength estimator

@@ -166,7 +166,7 @@ pub struct LaneSample {
 }
 
 /// Knot intervals per quarter of the hero sample's range.
-pub(super) const QUARTER_KNOTS: usize = VISIBLE_KNOTS / N_LANES;
+const QUARTER_KNOTS: usize = VISIBLE_KNOTS / N_LANES;
 
 impl LaneSample {
     /// The sample of hero sample `u` (`[0, 1)`; clamped, NaN counts as 0).
@@ -201,17 +201,17 @@ impl LaneSample {
 
     /// The four wavelengths, nm, in quarter order.
     pub fn lambda(&self) -> Vec4 {
-        let t = &*VISIBLE_TABLE;
-        let i = self.knots();
-        let a = Vec4::from_array(i.map(|i| t.lambda[i]));
-        let b = Vec4::from_array(i.map(|i| t.lambda[i + 1]));
+        let e = self.interval();
+        let (a, b) = (
+            Self::interval_lambda(e, false),
+            Self::interval_lambda(e, true),
+        );
         (a + self.f * (b - a)).clamp(Vec4::splat(LAMBDA_MIN), Vec4::splat(LAMBDA_MAX))
     }
 
     /// The density (1/nm) each lane was sampled with, in quarter order.
     pub fn pdf(&self) -> Vec4 {
-        let t = &*VISIBLE_TABLE;
-        Vec4::from_array(self.knots().map(|i| t.pdf[i]))
+        Self::interval_pdf(self.interval())
     }
 
     /// Knot intervals per lane: [`interval`](Self::interval) is below this.
@@ -223,21 +223,22 @@ impl LaneSample {
     pub fn interval_lambda(e: usize, end: bool) -> Vec4 {
         let t = &*VISIBLE_TABLE;
         Vec4::from_array(std::array::from_fn(|l| {
-            t.lambda[e.min(QUARTER_KNOTS - 1) + l * QUARTER_KNOTS + end as usize]
+            t.lambda[Self::lane_knot(e, l) + end as usize]
         }))
     }
 
-    /// The knot interval of each lane.
-    fn knots(&self) -> [usize; N_LANES] {
-        std::array::from_fn(|l| self.interval as usize + l * QUARTER_KNOTS)
+    /// The lanes' densities (1/nm, quarter order) on knot interval `e` of lane 0: the
+    /// [`pdf`](Self::pdf) of every sample in that interval.
+    pub fn interval_pdf(e: usize) -> Vec4 {
+        let t = &*VISIBLE_TABLE;
+        Vec4::from_array(std::array::from_fn(|l| t.pdf[Self::lane_knot(e, l)]))
     }
-}
 
-/// The knots `λ_i` (nm) at the start and end of knot interval `i` of
-/// [`Wavelengths::sample_visible`]'s table, and the density on it (1/nm).
-pub(super) fn visible_interval(i: usize) -> (f32, f32, f32) {
-    let t = &*VISIBLE_TABLE;
-    (t.lambda[i], t.lambda[i + 1], t.pdf[i])
+    /// The knot interval of lane `l` when lane 0's is `e`.
+    #[inline]
+    fn lane_knot(e: usize, l: usize) -> usize {
+        e.min(QUARTER_KNOTS - 1) + l * QUARTER_KNOTS
+    }
 }
 
 /// `(T₀, T₁) = (tanh(B(λ_min − C)), tanh(B(λ_max − C)))`, computed once.
