@@ -12,7 +12,9 @@
 //!   render's traversal-only cost, so render Mrays/s ÷ traversal Mrays/s is the fraction of the
 //!   time that is *not* shading, sampling and film work (the target: ≥ 0.7).
 //!
-//! Sizes: `SPECULA_BENCH_SIZE` (default 512: 512×512), `SPECULA_BENCH_SPP` (default 16).
+//! Sizes: `SPECULA_BENCH_SIZE` (default 512: 512×512), `SPECULA_BENCH_SPP` (default 16);
+//! `SPECULA_BENCH_SPLIT` sets the splitting depth (default: the scene's, 2; 0 is roulette on
+//! every bounce, the estimator Mitsuba uses).
 //! Scenes need the assets of `scripts/setup.sh`; a missing asset skips that scene.
 //!
 //! `SPECULA_RATIO_JSON=FILE cargo bench --bench render` skips criterion and writes, per scene,
@@ -22,6 +24,12 @@
 //! `SPECULA_WAVES=1 cargo bench --bench render` skips criterion and prints, per scene and mode,
 //! a table of the render's waves (camera rays, then each bounce) traced by Embree as single
 //! rays, as packets of 16, and as the renderer traces them (packets where coherent).
+//!
+//! `SPECULA_RAYS_DIR=DIR cargo bench --bench render` skips criterion and writes every demo's
+//! RGB-mode rays to `DIR/{bunny,elephant}.rays` (per ray 8 little-endian f32: origin, direction,
+//! tnear, tfar; in the order traced), then prints the traversal-only replay's median time
+//! (`SPECULA_RATIO_REPEATS`) on 1 and 2 threads — for `benches/mitsuba/traverse.py`, which
+//! traces the same file with Mitsuba's own Embree.
 
 use criterion::{BenchmarkId, Criterion, Throughput};
 use specula::accel::{Accel, Backend, Hit, Ray, Traverse};
@@ -82,6 +90,7 @@ fn load(demo: &Demo, mode: Mode) -> Option<Scene> {
     s.width = size;
     s.height = size;
     s.spp = env_u32("SPECULA_BENCH_SPP", 16);
+    s.split = env_u32("SPECULA_BENCH_SPLIT", s.split);
     s.max_depth = demo.depth;
     s.mode = mode;
     scene.validate_settings().expect("valid settings");
@@ -367,7 +376,58 @@ fn wave_report() {
     });
 }
 
+/// The `SPECULA_RAYS_DIR` report (see the module doc).
+fn rays_report(dir: &Path) {
+    let repeats = env_u32("SPECULA_RATIO_REPEATS", 3).max(1);
+    std::fs::create_dir_all(dir).expect("create the rays directory");
+    each_case(|demo, mode_name, _, accel, log, threads, p| {
+        if mode_name != "rgb" {
+            return;
+        }
+        let rays = log.total();
+        let file = dir.join(format!("{}.rays", demo.name));
+        if threads == 1 {
+            let all = log
+                .batches
+                .iter()
+                .flatten()
+                .chain(&log.closest)
+                .chain(&log.shadow);
+            let mut bytes = Vec::with_capacity(rays as usize * 32);
+            for r in all {
+                let v = [r.origin.to_array(), r.dir.to_array()].concat();
+                for x in v.into_iter().chain([r.tnear, r.tfar]) {
+                    bytes.extend_from_slice(&x.to_le_bytes());
+                }
+            }
+            std::fs::write(&file, bytes).expect("write the rays");
+        }
+        let mut hits = 0;
+        let times: Vec<f64> = (0..repeats)
+            .map(|_| {
+                let t0 = Instant::now();
+                hits = std::hint::black_box(p.install(|| replay(log, accel)));
+                t0.elapsed().as_secs_f64()
+            })
+            .collect();
+        let t = median(times);
+        println!(
+            "{} t{threads}: {rays} rays, {hits} hits, traversal only {t:.3} s ({:.2} Mrays/s), {} wave / {} single / {} shadow rays -> {}",
+            demo.name,
+            rays as f64 / t / 1e6,
+            log.batches.iter().map(Vec::len).sum::<usize>(),
+            log.closest.len(),
+            log.shadow.len(),
+            file.display()
+        );
+    });
+}
+
 fn main() {
+    if let Ok(d) = std::env::var("SPECULA_RAYS_DIR") {
+        rays_report(Path::new(&d));
+        return;
+    }
     if let Ok(p) = std::env::var("SPECULA_RATIO_JSON") {
         ratio_report(Path::new(&p));
         return;

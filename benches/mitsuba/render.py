@@ -198,10 +198,11 @@ def run_one(name, variant, args):
 
     mi.set_variant(variant)
     mi.set_log_level(mi.LogLevel.Warn)
-    dr.set_thread_count(args.threads)
     with tempfile.TemporaryDirectory() as tmp:
         desc, depth = build_scene(mi, name, args, tmp)
         scene = mi.load_dict(desc)
+    # After loading: with one thread set before it, Mitsuba 3.9.1's load_dict never returns.
+    dr.set_thread_count(args.threads)
     jit = not variant.startswith("scalar")
 
     def timed(seed):
