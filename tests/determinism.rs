@@ -70,20 +70,16 @@ fn provoking_scene_has_no_non_finite_samples(backend: Backend) {
     )
     .unwrap();
     for mode in ["rgb", "spectral"] {
-        let text = format!(
+        let head = common::SceneHead {
+            camera: Some(([-3.0, 0.0, 0.5], [3.0, 0.0, 0.5], 60.0)),
+            width: 40,
+            height: 30,
+            spp: 8,
+            mode: Some(mode),
+            ..common::SceneHead::DEFAULT
+        };
+        let text = head.scene(
             r#"
-[camera]
-origin = [-3, 0.0, 0.5]
-target = [3, 0.0, 0.5]
-fov = 60
-[film]
-width = 40
-height = 30
-[render]
-spp = 8
-mode = "{mode}"
-[background]
-color = [1, 1, 1]
 [media]
 file = "odd.mpml"
 [[material]]
@@ -118,7 +114,7 @@ material = "vacuum"
 center = [1.5, -0.3, 0.5]
 radius = 0.1
 material = "index1"
-"#
+"#,
         );
         let (out, _) = common::render_toml(&text, &dir, backend);
         assert_eq!(

@@ -3,27 +3,23 @@
 
 mod common;
 
+use common::SceneHead;
 use specula::accel::Backend;
 
 /// A lossless glass sphere (n = 1.5) filling the view, under a constant environment of 1.
 fn furnace_sphere(mode: &str, split: u32, roulette: bool) -> String {
-    format!(
+    SceneHead {
+        camera: Some(([0.0, 0.0, 4.0], [0.0; 3], 30.0)),
+        width: 48,
+        height: 48,
+        max_depth: Some(200),
+        split: Some(split),
+        roulette: Some(roulette),
+        mode: Some(mode),
+        ..SceneHead::DEFAULT
+    }
+    .scene(
         r#"
-[camera]
-origin = [0, 0, 4]
-target = [0, 0, 0]
-fov = 30
-[film]
-width = 48
-height = 48
-[render]
-spp = 16
-max_depth = 200
-split = {split}
-roulette = {roulette}
-mode = "{mode}"
-[background]
-color = [1, 1, 1]
 [[material]]
 name = "clear"
 illum = 4
@@ -32,7 +28,7 @@ ni = 1.5
 center = [0, 0, 0]
 radius = 1
 material = "clear"
-"#
+"#,
     )
 }
 
@@ -78,18 +74,16 @@ fn furnace_glass_elephant(backend: Backend) {
     let dir = common::temp_dir(&format!("furnace-elephant-{}", backend.name()));
     let mesh = common::asset("elephant.off");
     for (mode, split, roulette) in [("rgb", 0, true), ("rgb", 6, true), ("spectral", 2, true)] {
-        let text = format!(
+        let head = SceneHead {
+            width: 48,
+            height: 48,
+            split: Some(split),
+            roulette: Some(roulette),
+            mode: Some(mode),
+            ..SceneHead::DEFAULT
+        };
+        let text = head.scene(&format!(
             r#"
-[film]
-width = 48
-height = 48
-[render]
-spp = 16
-split = {split}
-roulette = {roulette}
-mode = "{mode}"
-[background]
-color = [1, 1, 1]
 [[material]]
 name = "clear"
 illum = 4
@@ -99,10 +93,27 @@ path = "{}"
 material = "clear"
 "#,
             mesh.display()
-        );
+        ));
         let (out, _) = common::render_toml(&text, &dir, backend);
         assert_furnace(&out, &format!("elephant {mode} split {split}"));
     }
+}
+
+/// A unit gold sphere seen from 100 units away through a 0.2° field of view (the view rays are
+/// within 0.1° of parallel), under `head`'s film, settings and white background.
+fn gold_sphere_far_away(head: SceneHead<'_>) -> String {
+    SceneHead {
+        camera: Some(([0.0, 0.0, 100.0], [0.0; 3], 0.2)),
+        ..head
+    }
+    .scene(
+        r#"
+[[sphere]]
+center = [0, 0, 0]
+radius = 1
+material = "gold"
+"#,
+    )
 }
 
 /// Gold under a constant white environment: at the centre of the sphere the view is normal
@@ -110,25 +121,14 @@ material = "clear"
 /// uses for each channel (RGB mode: 700, 550, 425 nm).
 fn gold_sphere_centre_is_normal_incidence_reflectance(backend: Backend) {
     let dir = common::temp_dir(&format!("gold-{}", backend.name()));
-    let text = r#"
-[camera]
-origin = [0, 0, 100]
-target = [0, 0, 0]
-fov = 0.2
-[film]
-width = 3
-height = 3
-[render]
-spp = 4
-mode = "rgb"
-[background]
-color = [1, 1, 1]
-[[sphere]]
-center = [0, 0, 0]
-radius = 1
-material = "gold"
-"#;
-    let (out, scene) = common::render_toml(text, &dir, backend);
+    let text = gold_sphere_far_away(SceneHead {
+        width: 3,
+        height: 3,
+        spp: 4,
+        mode: Some("rgb"),
+        ..SceneHead::DEFAULT
+    });
+    let (out, scene) = common::render_toml(&text, &dir, backend);
     let gold = scene
         .media
         .iter()
@@ -150,25 +150,14 @@ material = "gold"
 /// of the gold spectrum under the D65 illuminant that RGB (1, 1, 1) upsamples to.
 fn gold_sphere_centre_spectral(backend: Backend) {
     let dir = common::temp_dir(&format!("gold-spectral-{}", backend.name()));
-    let text = r#"
-[camera]
-origin = [0, 0, 100]
-target = [0, 0, 0]
-fov = 0.2
-[film]
-width = 1
-height = 1
-[render]
-spp = 4096
-mode = "spectral"
-[background]
-color = [1, 1, 1]
-[[sphere]]
-center = [0, 0, 0]
-radius = 1
-material = "gold"
-"#;
-    let (out, scene) = common::render_toml(text, &dir, backend);
+    let text = gold_sphere_far_away(SceneHead {
+        width: 1,
+        height: 1,
+        spp: 4096,
+        mode: Some("spectral"),
+        ..SceneHead::DEFAULT
+    });
+    let (out, scene) = common::render_toml(&text, &dir, backend);
     let gold = scene.media.iter().find(|m| m.name == "gold").unwrap();
     let xyz = specula::spectrum::spectrum_to_xyz(|l| {
         let eta = gold.ior(l as f64);
@@ -205,22 +194,19 @@ fn absorbing_slab_transmits_the_analytic_amount(backend: Backend) {
         ("rgb", 0, true, 2048),
         ("spectral", 2, true, 2048),
     ] {
-        let text = format!(
+        let head = SceneHead {
+            camera: Some(([0.0, 0.0, 10.0], [0.0; 3], 1.0)),
+            width: 4,
+            height: 4,
+            spp,
+            split: Some(split),
+            roulette: Some(roulette),
+            mode: Some(mode),
+            background: "color = [0, 0, 0]",
+            ..SceneHead::DEFAULT
+        };
+        let text = head.scene(
             r#"
-[camera]
-origin = [0, 0, 10]
-target = [0, 0, 0]
-fov = 1
-[film]
-width = 4
-height = 4
-[render]
-spp = {spp}
-split = {split}
-roulette = {roulette}
-mode = "{mode}"
-[background]
-color = [0, 0, 0]
 [media]
 file = "slab.mpml"
 [[material]]
@@ -246,7 +232,7 @@ corner = [-50, -50, -5]
 edge1 = [100, 0, 0]
 edge2 = [0, 100, 0]
 material = "emitter"
-"#
+"#,
         );
         let (out, _) = common::render_toml(&text, &dir, backend);
         let r: f64 = 0.04;

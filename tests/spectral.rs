@@ -8,6 +8,7 @@
 
 mod common;
 
+use common::SceneHead;
 use glam::{DVec2, Vec3};
 use specula::accel::Backend;
 use specula::integrator::RenderOutput;
@@ -50,23 +51,15 @@ fn sky_seen_directly_spectral(backend: Backend) {
         Vec3::new(0.2, 0.5, 0.9),
         Vec3::new(3.0, 1.0, 0.25),
     ] {
-        let text = format!(
-            r#"
-[camera]
-origin = [0, 0, 0]
-target = [0, 0, -1]
-fov = 60
-[film]
-width = 32
-height = 32
-[render]
-spp = 64
-mode = "spectral"
-[background]
-color = [{}, {}, {}]
-"#,
-            rgb.x, rgb.y, rgb.z
-        );
+        let background = format!("color = [{}, {}, {}]", rgb.x, rgb.y, rgb.z);
+        let text = SceneHead {
+            camera: Some(([0.0; 3], [0.0, 0.0, -1.0], 60.0)),
+            spp: 64,
+            mode: Some("spectral"),
+            background: &background,
+            ..SceneHead::DEFAULT
+        }
+        .scene("");
         let (out, _) = common::render_toml(&text, &dir, backend);
         assert_mean(&out, rgb, 0.005, &format!("sky {rgb}"));
         // Each pixel's 64 stratified hero wavelengths (256 lanes) integrate the CMFs closely:
@@ -92,22 +85,18 @@ color = [{}, {}, {}]
 fn furnace_glass_slab_spectral(backend: Backend) {
     let dir = common::temp_dir(&format!("slab-furnace-{}", backend.name()));
     for (split, roulette) in [(0, true), (2, true), (8, false)] {
-        let text = format!(
+        let head = SceneHead {
+            camera: Some(([0.0, 3.0, 5.0], [0.0; 3], 40.0)),
+            width: 40,
+            height: 40,
+            spp: 32,
+            split: Some(split),
+            roulette: Some(roulette),
+            mode: Some("spectral"),
+            ..SceneHead::DEFAULT
+        };
+        let text = head.scene(
             r#"
-[camera]
-origin = [0, 3, 5]
-target = [0, 0, 0]
-fov = 40
-[film]
-width = 40
-height = 40
-[render]
-spp = 32
-split = {split}
-roulette = {roulette}
-mode = "spectral"
-[background]
-color = [1, 1, 1]
 [[material]]
 name = "clear_slab"
 illum = 4
@@ -122,7 +111,7 @@ corner = [-500, -1, 500]
 edge1 = [0, 0, -1000]
 edge2 = [1000, 0, 0]
 material = "clear_slab"
-"#
+"#,
         );
         let (out, _) = common::render_toml(&text, &dir, backend);
         dump(&out, &dir, &format!("slab-{split}"));
@@ -143,26 +132,17 @@ material = "clear_slab"
 fn furnace_dispersive_sphere_spectral(backend: Backend) {
     let dir = common::temp_dir(&format!("furnace-dispersive-{}", backend.name()));
     for medium in ["fused_silica", "diamond"] {
-        let text = format!(
-            r#"
-[camera]
-origin = [0, 0, 4]
-target = [0, 0, 0]
-fov = 30
-[film]
-width = 40
-height = 40
-[render]
-spp = 32
-mode = "spectral"
-[background]
-color = [1, 1, 1]
-[[sphere]]
-center = [0, 0, 0]
-radius = 1
-material = "{medium}"
-"#
-        );
+        let head = SceneHead {
+            camera: Some(([0.0, 0.0, 4.0], [0.0; 3], 30.0)),
+            width: 40,
+            height: 40,
+            spp: 32,
+            mode: Some("spectral"),
+            ..SceneHead::DEFAULT
+        };
+        let text = head.scene(&format!(
+            "[[sphere]]\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"{medium}\"\n"
+        ));
         let (out, scene) = common::render_toml(&text, &dir, backend);
         let m = scene.media.iter().find(|m| m.name == medium).unwrap();
         assert!(
@@ -610,26 +590,30 @@ fn assert_modes_agree(spectral: Vec3, rgb: Vec3, rel: f32, what: &str) {
     }
 }
 
+/// The head of the spectral-against-RGB comparisons: a unit sphere at the origin filling most of
+/// a 48×48 view, depth 32 (each scene is rendered in both modes).
+const MODES_SPHERE: SceneHead<'static> = SceneHead {
+    camera: Some(([0.0, 0.0, 3.2], [0.0; 3], 40.0)),
+    width: 48,
+    height: 48,
+    max_depth: Some(32),
+    ..SceneHead::DEFAULT
+};
+
 /// A glass sphere of constant index 1.5 in the city environment map. Nothing depends on the
 /// wavelength, so the spectral image is the RGB image up to the Smits round trip of the
 /// environment's texels (< 3e-4) and noise: the means agree within 1 %.
 fn spectral_matches_rgb_grey_glass(backend: Backend) {
     let dir = common::temp_dir(&format!("modes-glass-{}", backend.name()));
     let env = common::asset("env/city.exr");
-    let text = format!(
+    let background = format!("environment = \"{}\"", env.display());
+    let text = SceneHead {
+        spp: 32,
+        background: &background,
+        ..MODES_SPHERE
+    }
+    .scene(
         r#"
-[camera]
-origin = [0, 0, 3.2]
-target = [0, 0, 0]
-fov = 40
-[film]
-width = 48
-height = 48
-[render]
-spp = 32
-max_depth = 32
-[background]
-environment = "{}"
 [[material]]
 name = "grey_glass"
 illum = 4
@@ -639,7 +623,6 @@ center = [0, 0, 0]
 radius = 1
 material = "grey_glass"
 "#,
-        env.display()
     );
     let (s, r) = both_modes(&text, &dir, backend);
     assert_modes_agree(s, r, 0.01, "glass n = 1.5 in city.exr");
@@ -652,41 +635,25 @@ material = "grey_glass"
 /// (Gold, whose reflectance has an edge at 500 nm, would legitimately differ by more.)
 fn spectral_matches_rgb_silver(backend: Backend) {
     let dir = common::temp_dir(&format!("modes-silver-{}", backend.name()));
-    let sphere = r#"
-[camera]
-origin = [0, 0, 3.2]
-target = [0, 0, 0]
-fov = 40
-[film]
-width = 48
-height = 48
-[render]
-spp = 16
-[background]
-color = [0.5, 0.5, 0.5]
-[[sphere]]
-center = [0, 0, 0]
-radius = 1
-material = "silver"
-"#;
-    let (s, r) = both_modes(sphere, &dir, backend);
+    let grey = SceneHead {
+        background: "color = [0.5, 0.5, 0.5]",
+        ..MODES_SPHERE
+    };
+    let sphere = SceneHead {
+        max_depth: None,
+        ..grey
+    }
+    .scene("[[sphere]]\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"silver\"\n");
+    let (s, r) = both_modes(&sphere, &dir, backend);
     assert_modes_agree(s, r, 0.01, "silver sphere, grey sky");
-    let bunny = format!(
-        r#"
-[film]
-width = 48
-height = 48
-[render]
-spp = 16
-max_depth = 32
-[background]
-color = [0.5, 0.5, 0.5]
-[[mesh]]
-path = "{}"
-material = "silver"
-"#,
+    let bunny = SceneHead {
+        camera: None,
+        ..grey
+    }
+    .scene(&format!(
+        "[[mesh]]\npath = \"{}\"\nmaterial = \"silver\"\n",
         common::asset("bunny00.off").display()
-    );
+    ));
     let (s, r) = both_modes(&bunny, &dir, backend);
     assert_modes_agree(s, r, 0.01, "silver bunny, grey sky");
 }
@@ -721,26 +688,17 @@ fn wavelengths_are_independent_of_subpixel_position(backend: Backend) {
     // the first two rows (samples 0–31). Either way, with the wavelength stratum = the sample
     // index, only u ∈ [0, 1/8) reaches the sky.
     for (mode, spp) in [("rgb", 64), ("spectral", 64), ("spectral", 256)] {
-        let text = format!(
-            r#"
-[camera]
-origin = [0, 0, 0]
-target = [0, 0, -1]
-fov = {fov}
-[film]
-width = {w}
-height = {h}
-[render]
-spp = {spp}
-mode = "{mode}"
-[background]
-color = [1, 1, 1]
-[[material]]
-name = "black"
-illum = 0
-kd = [0, 0, 0]
-{quads}"#
-        );
+        let head = SceneHead {
+            camera: Some(([0.0; 3], [0.0, 0.0, -1.0], fov as f32)),
+            width: w,
+            height: h,
+            spp,
+            mode: Some(mode),
+            ..SceneHead::DEFAULT
+        };
+        let text = head.scene(&format!(
+            "[[material]]\nname = \"black\"\nillum = 0\nkd = [0, 0, 0]\n{quads}"
+        ));
         let (out, _) = common::render_toml(&text, &dir, backend);
         dump(&out, &dir, &format!("strata-{mode}-{spp}"));
         assert_mean(

@@ -43,6 +43,75 @@ pub fn temp_dir(name: &str) -> PathBuf {
     d
 }
 
+/// The head of a test scene in specula's scene format — camera, film, render settings,
+/// background — to which a test appends its media, materials and shapes
+/// ([`scene`](Self::scene)). Start from [`SceneHead::DEFAULT`] and set what the test needs.
+#[derive(Debug, Clone, Copy)]
+pub struct SceneHead<'a> {
+    /// Camera origin, target and vertical field of view (degrees); `None`: the automatic camera.
+    pub camera: Option<([f32; 3], [f32; 3], f32)>,
+    pub width: u32,
+    pub height: u32,
+    pub spp: u32,
+    /// `"rgb"` or `"spectral"`; `None`: the scene format's default.
+    pub mode: Option<&'a str>,
+    pub split: Option<u32>,
+    pub roulette: Option<bool>,
+    pub max_depth: Option<u32>,
+    /// The `[background]` table's contents, e.g. `color = [1, 1, 1]`.
+    pub background: &'a str,
+}
+
+impl<'a> SceneHead<'a> {
+    /// 32×32, 16 spp, the automatic camera, the format's defaults, a white background.
+    pub const DEFAULT: SceneHead<'a> = SceneHead {
+        camera: None,
+        width: 32,
+        height: 32,
+        spp: 16,
+        mode: None,
+        split: None,
+        roulette: None,
+        max_depth: None,
+        background: "color = [1, 1, 1]",
+    };
+
+    /// The scene's TOML text: this head, then `body`.
+    pub fn scene(&self, body: &str) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        if let Some((origin, target, fov)) = self.camera {
+            writeln!(
+                s,
+                "[camera]\norigin = {origin:?}\ntarget = {target:?}\nfov = {fov:?}"
+            )
+            .unwrap();
+        }
+        writeln!(
+            s,
+            "[film]\nwidth = {}\nheight = {}",
+            self.width, self.height
+        )
+        .unwrap();
+        writeln!(s, "[render]\nspp = {}", self.spp).unwrap();
+        if let Some(mode) = self.mode {
+            writeln!(s, "mode = \"{mode}\"").unwrap();
+        }
+        if let Some(split) = self.split {
+            writeln!(s, "split = {split}").unwrap();
+        }
+        if let Some(roulette) = self.roulette {
+            writeln!(s, "roulette = {roulette}").unwrap();
+        }
+        if let Some(depth) = self.max_depth {
+            writeln!(s, "max_depth = {depth}").unwrap();
+        }
+        writeln!(s, "[background]\n{}", self.background).unwrap();
+        s.push_str(body);
+        s
+    }
+}
+
 /// Builds a scene from TOML text (relative paths resolve against `base`) and renders it on
 /// `backend`, returning the render output and the scene.
 pub fn render_toml(
