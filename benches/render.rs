@@ -207,12 +207,15 @@ fn build(scene: &Scene) -> Accel {
     Accel::build(Backend::Embree, &scene.shapes()).expect("embree build")
 }
 
-/// Runs `f` for every (demo, mode) whose assets are present, on every thread count: the
-/// scene, its Embree structure, the log of the rays its render traces, the thread count and a
-/// pool of that many threads.
-fn each_case(mut f: impl FnMut(&Demo, &str, &Scene, &Accel, &RayLog, usize, &rayon::ThreadPool)) {
+/// Runs `f` for every demo whose assets are present in each of `modes`, on every thread
+/// count: the scene, its Embree structure, the log of the rays its render traces, the thread
+/// count and a pool of that many threads.
+fn each_case(
+    modes: &[(Mode, &str)],
+    mut f: impl FnMut(&Demo, &str, &Scene, &Accel, &RayLog, usize, &rayon::ThreadPool),
+) {
     for demo in &DEMOS {
-        for (mode, mode_name) in MODES {
+        for &(mode, mode_name) in modes {
             let Some(scene) = load(demo, mode) else {
                 continue;
             };
@@ -234,7 +237,7 @@ fn each_case(mut f: impl FnMut(&Demo, &str, &Scene, &Accel, &RayLog, usize, &ray
 }
 
 fn criterion_benches(c: &mut Criterion) {
-    each_case(|demo, mode_name, scene, accel, log, threads, p| {
+    each_case(&MODES, |demo, mode_name, scene, accel, log, threads, p| {
         let rays = log.total();
         let id = format!("{}/{mode_name}", demo.name);
         let mut g = c.benchmark_group("render");
@@ -273,7 +276,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 fn ratio_report(out: &Path) {
     let repeats = env_u32("SPECULA_RATIO_REPEATS", 3).max(1);
     let mut rows = Vec::new();
-    each_case(|demo, mode_name, scene, accel, log, threads, p| {
+    each_case(&MODES, |demo, mode_name, scene, accel, log, threads, p| {
         let rays = log.total();
         let (mut tr, mut tt) = (Vec::new(), Vec::new());
         for _ in 0..repeats {
@@ -313,7 +316,7 @@ fn ratio_report(out: &Path) {
 #[cfg(feature = "embree")]
 fn wave_report() {
     use specula::accel::embree::PacketSize;
-    each_case(|demo, mode_name, scene, accel, log, threads, _| {
+    each_case(&MODES, |demo, mode_name, scene, accel, log, threads, _| {
         if threads != 1 {
             return;
         }
@@ -380,38 +383,37 @@ fn wave_report() {
 fn rays_report(dir: &Path) {
     let repeats = env_u32("SPECULA_RATIO_REPEATS", 3).max(1);
     std::fs::create_dir_all(dir).expect("create the rays directory");
-    each_case(|demo, mode_name, _, accel, log, threads, p| {
-        if mode_name != "rgb" {
-            return;
-        }
-        let rays = log.total();
-        let file = dir.join(format!("{}.rays", demo.name));
-        if threads == 1 {
-            let all = log
-                .batches
-                .iter()
-                .flatten()
-                .chain(&log.closest)
-                .chain(&log.shadow);
-            let mut bytes = Vec::with_capacity(rays as usize * 32);
-            for r in all {
-                let v = [r.origin.to_array(), r.dir.to_array()].concat();
-                for x in v.into_iter().chain([r.tnear, r.tfar]) {
-                    bytes.extend_from_slice(&x.to_le_bytes());
+    each_case(
+        &[(Mode::Rgb, "rgb")],
+        |demo, _, _, accel, log, threads, p| {
+            let rays = log.total();
+            let file = dir.join(format!("{}.rays", demo.name));
+            if threads == 1 {
+                let all = log
+                    .batches
+                    .iter()
+                    .flatten()
+                    .chain(&log.closest)
+                    .chain(&log.shadow);
+                let mut bytes = Vec::with_capacity(rays as usize * 32);
+                for r in all {
+                    let (o, d) = (r.origin, r.dir);
+                    for x in [o.x, o.y, o.z, d.x, d.y, d.z, r.tnear, r.tfar] {
+                        bytes.extend_from_slice(&x.to_le_bytes());
+                    }
                 }
+                std::fs::write(&file, bytes).expect("write the rays");
             }
-            std::fs::write(&file, bytes).expect("write the rays");
-        }
-        let mut hits = 0;
-        let times: Vec<f64> = (0..repeats)
-            .map(|_| {
-                let t0 = Instant::now();
-                hits = std::hint::black_box(p.install(|| replay(log, accel)));
-                t0.elapsed().as_secs_f64()
-            })
-            .collect();
-        let t = median(times);
-        println!(
+            let mut hits = 0;
+            let times: Vec<f64> = (0..repeats)
+                .map(|_| {
+                    let t0 = Instant::now();
+                    hits = std::hint::black_box(p.install(|| replay(log, accel)));
+                    t0.elapsed().as_secs_f64()
+                })
+                .collect();
+            let t = median(times);
+            println!(
             "{} t{threads}: {rays} rays, {hits} hits, traversal only {t:.3} s ({:.2} Mrays/s), {} wave / {} single / {} shadow rays -> {}",
             demo.name,
             rays as f64 / t / 1e6,
@@ -420,7 +422,8 @@ fn rays_report(dir: &Path) {
             log.shadow.len(),
             file.display()
         );
-    });
+        },
+    );
 }
 
 fn main() {

@@ -53,9 +53,7 @@ def trace(name, variant, threads, path, repeats):
         # Mitsuba 3's rays start at their origin (no tnear): the comparison would not be exact.
         print(f"traverse.py: {path}: {np.count_nonzero(r[:, 6])} rays have tnear > 0", file=sys.stderr)
 
-    scene, _, _ = scene_of(mi, name)
-    # After loading: with one thread set before it, Mitsuba 3.9.1's load_dict never returns.
-    dr.set_thread_count(threads)
+    scene, _, _ = scene_of(mi, dr, name, threads)
     # Camera rays (they all start at the eye, as the file's first ray does) are traced with
     # Embree's coherent flag, the rest without — as Mitsuba's path integrator traces depth 0
     # and the later bounces.
@@ -84,17 +82,18 @@ def trace(name, variant, threads, path, repeats):
         dr.sync_thread()
         return time.perf_counter() - t0, hits
 
-    first, pi = once()
+    first, distances = once()
     times = [once()[0] for _ in range(repeats)]
-    hits = sum(int(np.count_nonzero(np.isfinite(np.array(t)))) for t in pi)
+    hits = sum(int(np.count_nonzero(np.isfinite(np.array(t)))) for t in distances)
     n = r.shape[0]
     med = statistics.median(times)
     print(f"| {name} | {variant} | {threads} | {n} | {hits} | {first:.3f} | {med:.3f} | {n / med / 1e6:.2f} |",
           flush=True)
 
 
-def scene_of(mi, name):
-    """Mitsuba's scene `name` as render.py builds it (512×512, 16 spp), and its max_depth."""
+def scene_of(mi, dr, name, threads):
+    """Mitsuba's scene `name` as render.py builds it (512×512, 16 spp), its max_depth and those
+    settings; Dr.Jit then runs on `threads` threads."""
 
     class Args:
         width = height = 512
@@ -104,7 +103,10 @@ def scene_of(mi, name):
 
     with tempfile.TemporaryDirectory() as tmp:
         desc, depth = render.build_scene(mi, name, Args, tmp)
-        return mi.load_dict(desc), depth, Args
+        scene = mi.load_dict(desc)
+    # After loading: with one thread set before it, Mitsuba 3.9.1's load_dict never returns.
+    dr.set_thread_count(threads)
+    return scene, depth, Args
 
 
 def count_rays(name):
@@ -113,8 +115,7 @@ def count_rays(name):
 
     mi.set_variant("llvm_ad_rgb")
     mi.set_log_level(mi.LogLevel.Warn)
-    scene, max_depth, a = scene_of(mi, name)
-    dr.set_thread_count(2)
+    scene, max_depth, a = scene_of(mi, dr, name, 2)
     sensor = scene.sensors()[0]
     sampler = sensor.sampler().clone()
     n = a.width * a.height * a.spp
