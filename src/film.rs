@@ -389,10 +389,16 @@ fn write_exr(
         let p = pixels[pos.y() * w + pos.x()];
         (p.x, p.y, p.z)
     });
+    // Tiles in increasing order: with the crate's default (unspecified order) its threads
+    // write the tiles as they finish compressing, so the same pixels made different files.
+    let encoding = Encoding {
+        line_order: LineOrder::Increasing,
+        ..Encoding::FAST_LOSSLESS
+    };
     let layer = Layer::new(
         (w, height as usize),
         LayerAttributes::default(),
-        Encoding::FAST_LOSSLESS,
+        encoding,
         channels,
     );
     let mut image = Image::from_layer(layer);
@@ -535,6 +541,39 @@ mod tests {
         assert_eq!(same.stats().m2, 0.0);
         assert_eq!(same.stats().mean, 1e6 + 0.1);
         assert_eq!(ShiftedSums::<f64>::default().stats(), Welford::default());
+    }
+
+    /// The same pixels give the same file, byte for byte: an image of many tiles, whose
+    /// compression takes different times (noise and flat areas), written several times.
+    #[test]
+    fn exr_files_are_reproducible() {
+        let dir = std::env::temp_dir().join(format!("specula-film-rep-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (w, h) = (640u32, 384u32);
+        let mut rng = crate::rng::Rng::new(5, 0);
+        let px: Vec<Vec3> = (0..w * h)
+            .map(|i| {
+                if (i / w / 64 + i % w / 64) % 2 == 0 {
+                    Vec3::splat(0.25)
+                } else {
+                    Vec3::new(rng.uniform(), rng.uniform(), rng.uniform())
+                }
+            })
+            .collect();
+        let bytes: Vec<Vec<u8>> = (0..4)
+            .map(|k| {
+                let path = dir.join(format!("{k}.exr"));
+                write_image(&path, w, h, &px, PngOptions::default()).unwrap();
+                std::fs::read(&path).unwrap()
+            })
+            .collect();
+        assert!(bytes.iter().all(|b| *b == bytes[0]));
+        let meta = exr::meta::MetaData::read_from_file(dir.join("0.exr"), false).unwrap();
+        assert_eq!(
+            meta.headers[0].line_order,
+            exr::meta::attribute::LineOrder::Increasing
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
