@@ -93,6 +93,7 @@ const MULT: u64 = 6_364_136_223_846_793_005;
 impl Rng {
     /// A generator for `stream` under `seed`. Different `(seed, stream)` pairs give independent
     /// sequences.
+    #[inline]
     pub fn new(seed: u64, stream: u64) -> Self {
         let inc = (mix64(stream ^ 0xDA3E_39CB_94B9_5BDB) << 1) | 1;
         let mut rng = Rng { state: 0, inc };
@@ -106,10 +107,21 @@ impl Rng {
 
     /// The generator for sample `sample` of pixel `pixel` under `seed`.
     pub fn for_sample(seed: u64, pixel: u64, sample: u64) -> Self {
-        Rng::new(
-            seed,
-            mix64(pixel) ^ sample.wrapping_mul(0x9E37_79B9_7F4A_7C15),
-        )
+        Rng::for_keyed_sample(seed, Rng::pixel_key(pixel), sample)
+    }
+
+    /// The part of [`for_sample`](Self::for_sample)'s key that depends on the pixel alone,
+    /// computed once for all its samples.
+    #[inline]
+    pub fn pixel_key(pixel: u64) -> u64 {
+        mix64(pixel)
+    }
+
+    /// [`for_sample`](Self::for_sample) of the pixel whose [`pixel_key`](Self::pixel_key) is
+    /// `key`.
+    #[inline]
+    pub fn for_keyed_sample(seed: u64, key: u64, sample: u64) -> Self {
+        Rng::new(seed, key ^ sample.wrapping_mul(0x9E37_79B9_7F4A_7C15))
     }
 
     #[inline]

@@ -22,7 +22,7 @@ use crate::spectrum::{LaneSample, LaneTable};
 use glam::DVec3;
 use glam::{Vec3, Vec4};
 
-use path::{Colour, Escape, MediaTable, MediumSample, PathMedia, PathTracer, Segment, WaveOut};
+use path::{Escape, MediaTable, MediumSample, PathMedia, PathTracer, Paths, Segment, WaveOut};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -152,7 +152,9 @@ struct Batch<'m> {
     hits: Vec<Option<Hit>>,
     /// The next wave, reflected and refracted rays apart (see [`WaveOut`]).
     reflected: Vec<Segment>,
+    reflected_rays: Vec<Ray>,
     refracted: Vec<Segment>,
+    refracted_rays: Vec<Ray>,
     media: PathMedia<'m>,
     /// Per path: its random numbers, its radiance so far and the lanes that still carry
     /// radiance; in spectral mode its wavelengths.
@@ -160,8 +162,8 @@ struct Batch<'m> {
     radiance: Vec<Vec4>,
     active: Vec<Vec4>,
     samples: Vec<LaneSample>,
-    /// The batch's rays that escaped to the environment, looked up together at its end
-    /// (their directions and radiance in the two scratch buffers).
+    /// The batch's rays that escaped to the environment, and their directions, looked up
+    /// together at its end (their radiance in the scratch buffer).
     escapes: Vec<Escape>,
     escape_dirs: Vec<Vec3>,
     escape_rgb: Vec<Vec3>,
@@ -312,7 +314,9 @@ impl<T: Traverse> Context<'_, T> {
             rays: Vec::with_capacity(m),
             hits: vec![None; m],
             reflected: Vec::with_capacity(m),
+            reflected_rays: Vec::with_capacity(m),
             refracted: Vec::with_capacity(m),
+            refracted_rays: Vec::with_capacity(m),
             media: match &self.media_table {
                 Some(table) => PathMedia::lazy(table),
                 None => PathMedia::fixed(self.rgb_media),
@@ -331,26 +335,42 @@ impl<T: Traverse> Context<'_, T> {
             .collect();
         for (c, chunk) in pixels.chunks(BATCH_PIXELS).enumerate() {
             self.trace_batch(&mut batch, chunk, samples.clone(), &strata, &mut tile.rays);
-            // Each pixel adds its samples in sample order.
-            let first = c * BATCH_PIXELS;
-            for (k, l) in batch.radiance.iter().enumerate() {
+            self.add_samples(&mut tile, c * BATCH_PIXELS, &batch, spp);
+        }
+        tile
+    }
+
+    /// Adds the radiance of the batch's paths to the film of the tile, as linear sRGB: the
+    /// batch's pixels are the tile's from `first` on, each with `spp` paths, added in sample
+    /// order.
+    #[inline]
+    fn add_samples(&self, tile: &mut TileResult, first: usize, batch: &Batch<'_>, spp: usize) {
+        for (i, radiance) in batch.radiance.chunks(spp).enumerate() {
+            let px = first + i;
+            // The pixel's sums, kept in registers over its samples.
+            let (mut sum, mut luminance, mut channels) =
+                (tile.sum[px], tile.luminance[px], tile.channels[px]);
+            let mut non_finite = 0;
+            for (j, l) in radiance.iter().enumerate() {
                 let rgb = match self.lane_table {
                     None => l.truncate(),
                     Some(table) => {
-                        table.to_linear_srgb(&batch.samples[k], *l, batch.active[k] != Vec4::ONE)
+                        let k = i * spp + j;
+                        let hero_only = batch.active[k] != Vec4::ONE;
+                        table.to_linear_srgb(&batch.samples[k], *l, hero_only)
                     }
                 };
-                let px = first + k / spp;
                 if rgb.is_finite() {
-                    tile.sum[px] += rgb;
-                    tile.luminance[px].add(LUMINANCE.dot(rgb) as f64);
-                    tile.channels[px].add(rgb.as_dvec3());
+                    sum += rgb;
+                    luminance.add(LUMINANCE.dot(rgb) as f64);
+                    channels.add(rgb.as_dvec3());
                 } else {
-                    tile.rays.non_finite += 1;
+                    non_finite += 1;
                 }
             }
+            (tile.sum[px], tile.luminance[px], tile.channels[px]) = (sum, luminance, channels);
+            tile.rays.non_finite += non_finite;
         }
-        tile
     }
 
     /// Traces the paths of `samples` of `pixels` as one wavefront, leaving each path's
@@ -364,6 +384,39 @@ impl<T: Traverse> Context<'_, T> {
         strata: &[(f32, f32, f32)],
         counts: &mut RayCounts,
     ) {
+        self.start_paths(batch, pixels, samples, strata);
+        counts.camera += batch.rays.len() as u64;
+        while !batch.wave.is_empty() {
+            let len = batch.wave.len();
+            if batch.hits.len() < len {
+                // Split paths: a wave may hold more rays than the batch has paths.
+                batch.hits.resize(len, None);
+            }
+            self.accel
+                .intersect_many(&batch.rays, &mut batch.hits[..len]);
+            self.shade_wave(batch, counts);
+            // The next wave: reflections (the buffers themselves, swapped in), then
+            // refractions.
+            std::mem::swap(&mut batch.wave, &mut batch.reflected);
+            std::mem::swap(&mut batch.rays, &mut batch.reflected_rays);
+            batch.wave.append(&mut batch.refracted);
+            batch.rays.append(&mut batch.refracted_rays);
+            batch.reflected.clear();
+            batch.reflected_rays.clear();
+        }
+        self.add_escapes(batch);
+    }
+
+    /// Starts the batch's paths: per path its random numbers, wavelengths (spectral mode),
+    /// lanes and radiance, and its camera ray as the first wave.
+    #[inline]
+    fn start_paths(
+        &self,
+        batch: &mut Batch<'_>,
+        pixels: &[(u32, u32)],
+        samples: std::ops::Range<u32>,
+        strata: &[(f32, f32, f32)],
+    ) {
         let settings = self.settings;
         let spectral = settings.mode == Mode::Spectral;
         let w = settings.width;
@@ -375,6 +428,7 @@ impl<T: Traverse> Context<'_, T> {
         batch.samples.clear();
         let inv_spp = 1.0 / settings.spp as f32;
         batch.escapes.clear();
+        batch.escape_dirs.clear();
         for &(x, y) in pixels {
             let pixel = y as u64 * w as u64 + x as u64;
             // Spectral mode: a per-pixel random order of the hero wavelength's strata.
@@ -383,10 +437,11 @@ impl<T: Traverse> Context<'_, T> {
                 crate::rng::Permutation::new(settings.spp, key)
             });
             let first = batch.rays.len();
+            let pixel_key = Rng::pixel_key(pixel);
             // Film positions and random numbers per sample, then the rays four at a time.
             let (mut fx, mut fy) = ([0.0f32; MAX_PASS_SPP], [0.0f32; MAX_PASS_SPP]);
             for (i, (s, &(ox, oy, size))) in samples.clone().zip(strata).enumerate() {
-                let mut rng = Rng::for_sample(settings.seed, pixel, s as u64);
+                let mut rng = Rng::for_keyed_sample(settings.seed, pixel_key, s as u64);
                 let (jx, jy) = rng.uniform2();
                 (fx[i], fy[i]) = (x as f32 + ox + jx * size, y as f32 + oy + jy * size);
                 if let Some(order) = &strata_order {
@@ -408,34 +463,16 @@ impl<T: Traverse> Context<'_, T> {
                 );
                 for (j, ray) in rays.into_iter().take(n - i).enumerate() {
                     batch.rays.push(ray);
-                    batch
-                        .wave
-                        .push(Segment::camera((first + i + j) as u32, ray));
+                    batch.wave.push(Segment::camera((first + i + j) as u32));
                 }
             }
         }
-        counts.camera += batch.rays.len() as u64;
-        while !batch.wave.is_empty() {
-            let len = batch.wave.len();
-            if batch.hits.len() < len {
-                // Split paths: a wave may hold more rays than the batch has paths.
-                batch.hits.resize(len, None);
-            }
-            self.accel
-                .intersect_many(&batch.rays, &mut batch.hits[..len]);
-            self.shade_wave(batch, counts);
-            // The next wave: reflections (the buffer itself, swapped in), then refractions.
-            batch.wave.clear();
-            std::mem::swap(&mut batch.wave, &mut batch.reflected);
-            batch.wave.append(&mut batch.refracted);
-            batch.rays.clear();
-            batch.rays.extend(batch.wave.iter().map(|s| s.ray));
-        }
-        // The environment's share, looked up for all escapes together.
-        batch.escape_dirs.clear();
-        batch
-            .escape_dirs
-            .extend(batch.escapes.iter().map(|e| e.dir));
+    }
+
+    /// Adds the environment's share of the batch's escaped rays to their paths' radiance,
+    /// looked up for all of them together.
+    #[inline]
+    fn add_escapes(&self, batch: &mut Batch<'_>) {
         batch.escape_rgb.resize(batch.escapes.len(), Vec3::ZERO);
         let env = &self.scene.environment;
         env.radiance_many(&batch.escape_dirs, &mut batch.escape_rgb);
@@ -451,42 +488,50 @@ impl<T: Traverse> Context<'_, T> {
     /// Shades every segment of the batch's current wave (its hits traced), adding what each
     /// vertex emits to its path's radiance and queuing the next wave.
     fn shade_wave(&self, batch: &mut Batch<'_>, counts: &mut RayCounts) {
-        let settings = self.settings;
-        let mut current = u32::MAX;
-        for (seg, hit) in batch.wave.iter().zip(&batch.hits) {
-            let k = seg.path as usize;
-            let colour = match self.lane_table {
-                None => Colour::Rgb,
-                Some(table) => {
-                    if seg.path != current {
-                        // The lazily evaluated media belong to one path at a time.
-                        batch.media.start_path(batch.samples[k]);
-                        current = seg.path;
-                    }
-                    Colour::Spectral(table, batch.samples[k])
-                }
-            };
-            let out = WaveOut {
-                escapes: &mut batch.escapes,
-                reflected: &mut batch.reflected,
-                refracted: &mut batch.refracted,
-            };
-            let mut tracer = PathTracer::new(
-                self.scene,
-                self.accel,
-                &mut batch.media,
-                colour,
-                batch.active[k],
-                settings,
-                self.offset_floor,
-                counts,
-                &mut batch.rngs[k],
-                out,
-                seg.path,
-            );
-            let l = tracer.shade(seg, *hit);
-            batch.active[k] = tracer.active();
-            batch.radiance[k] += l;
+        let Batch {
+            wave,
+            rays,
+            hits,
+            reflected,
+            reflected_rays,
+            refracted,
+            refracted_rays,
+            media,
+            rngs,
+            radiance,
+            active,
+            samples,
+            escapes,
+            escape_dirs,
+            ..
+        } = batch;
+        let paths = Paths {
+            rngs,
+            active,
+            radiance,
+            samples,
+        };
+        let out = WaveOut {
+            escapes,
+            escape_dirs,
+            reflected,
+            reflected_rays,
+            refracted,
+            refracted_rays,
+        };
+        let mut tracer = PathTracer::new(
+            self.scene,
+            self.accel,
+            media,
+            self.lane_table,
+            paths,
+            self.settings,
+            self.offset_floor,
+            counts,
+            out,
+        );
+        for ((seg, ray), hit) in wave.iter().zip(rays.iter()).zip(hits.iter()) {
+            tracer.shade(seg, ray, *hit);
         }
     }
 }

@@ -316,35 +316,52 @@ pub enum Colour<'a> {
     Spectral(&'a LaneTable, LaneSample),
 }
 
-/// Everything one path needs, borrowed for the duration of one pixel sample.
+/// The per-path state of a batch that shading reads and updates, indexed by a segment's
+/// [`path`](Segment::path).
+pub struct Paths<'a> {
+    /// Each path's random numbers.
+    pub rngs: &'a mut [Rng],
+    /// The lanes that carry radiance: RGB (1, 1, 1, 0); spectral (1, 1, 1, 1), or the hero's
+    /// lane alone once a dispersive refraction has terminated the secondary wavelengths.
+    pub active: &'a mut [Vec4],
+    /// The radiance gathered so far (lanes).
+    pub radiance: &'a mut [Vec4],
+    /// Spectral mode: the paths' wavelengths (unused in RGB mode).
+    pub samples: &'a [LaneSample],
+}
+
+/// The shading of one wave: everything its segments need, borrowed for the wave, and the state
+/// of the path being shaded.
 pub struct PathTracer<'a, 'm, T: Traverse> {
     scene: &'a Scene,
     accel: &'a T,
     media: &'a mut PathMedia<'m>,
-    colour: Colour<'a>,
-    /// Lanes that carry radiance: RGB (1, 1, 1, 0); spectral (1, 1, 1, 1), or the hero's lane
-    /// alone once a dispersive refraction has terminated the secondary wavelengths.
-    active: Vec4,
+    /// Spectral mode: the spectra at the paths' wavelengths.
+    lane_table: Option<&'a LaneTable>,
+    paths: Paths<'a>,
     max_depth: u32,
     split: u32,
     roulette: bool,
     /// Offset scale for spawned rays (see [`spawn_offset`]).
     offset_floor: f32,
     counts: &'a mut RayCounts,
-    rng: &'a mut Rng,
     /// Where escaping rays and the next wave's rays go.
     out: WaveOut<'a>,
-    /// This path's index in the batch.
+    /// The path being shaded: its index in the batch, its colour and active lanes.
     path: u32,
+    colour: Colour<'a>,
+    active: Vec4,
+    /// The path whose wavelengths `media` holds (spectral mode).
+    media_path: u32,
 }
 
 /// A ray of a path waiting in a wave: traced with the rest of the wave, then shaded
-/// ([`PathTracer::shade`]).
+/// ([`PathTracer::shade`]). The ray itself is kept apart, in the wave's list of rays that the
+/// backend traces (see [`WaveOut`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Segment {
     /// The path's index in the batch.
     pub path: u32,
-    pub ray: Ray,
     /// Bounces before this ray (0 for a camera ray).
     pub depth: u32,
     /// The media the ray travels in.
@@ -354,11 +371,10 @@ pub struct Segment {
 }
 
 impl Segment {
-    /// The camera ray of path `path`.
-    pub fn camera(path: u32, ray: Ray) -> Self {
+    /// The camera ray's segment of path `path`.
+    pub fn camera(path: u32) -> Self {
         Segment {
             path,
-            ray,
             depth: 0,
             stack: MediaStack::default(),
             weight: Vec4::ONE,
@@ -370,22 +386,27 @@ impl Segment {
 /// reflected and refracted rays — kept apart, so that the next wave lists the reflections
 /// first, then the refractions, each in the order of this wave. Over the waves this sorts the
 /// rays by their path's sequence of events, and neighbouring rays in a wave (the samples of one
-/// pixel that took the same turns) travel alike: coherent packets.
+/// pixel that took the same turns) travel alike: coherent packets. Each list of segments has
+/// its list of rays, entry for entry.
 pub struct WaveOut<'a> {
     pub escapes: &'a mut Vec<Escape>,
+    /// The escaped rays' directions, entry for entry with `escapes`.
+    pub escape_dirs: &'a mut Vec<Vec3>,
     pub reflected: &'a mut Vec<Segment>,
+    pub reflected_rays: &'a mut Vec<Ray>,
     pub refracted: &'a mut Vec<Segment>,
+    pub refracted_rays: &'a mut Vec<Ray>,
 }
 
 /// A ray of path `path` that escaped to the environment with throughput `weight` (the active
-/// lanes only): its radiance is `weight × environment(dir)`, looked up later for a whole batch
-/// of paths at once ([`PathTracer::shade`] does not) — independent lookups, whose cache misses
-/// the processor overlaps instead of waiting for each in turn.
+/// lanes only): its radiance is `weight × environment(dir)` (its direction in
+/// [`WaveOut::escape_dirs`]), looked up later for a whole batch of paths at once
+/// ([`PathTracer::shade`] does not) — independent lookups, whose cache misses the processor
+/// overlaps instead of waiting for each in turn.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Escape {
     pub path: u32,
     pub weight: Vec4,
-    pub dir: Vec3,
 }
 
 /// The kind of a traced ray, for the statistics.
@@ -461,44 +482,43 @@ pub fn cosine_hemisphere(n: Vec3, u1: f32, u2: f32) -> Vec3 {
 }
 
 impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
-    /// A tracer for one shading step of path `path`, whose state is `colour` (its
-    /// wavelengths), `active` (its lanes that carry radiance) and `rng`; read the active lanes
-    /// back with [`active`](Self::active).
+    /// A tracer for one wave of the batch whose paths are `paths`; `lane_table` is `Some` in
+    /// spectral mode.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         scene: &'a Scene,
         accel: &'a T,
         media: &'a mut PathMedia<'m>,
-        colour: Colour<'a>,
-        active: Vec4,
+        lane_table: Option<&'a LaneTable>,
+        paths: Paths<'a>,
         settings: &RenderSettings,
         offset_floor: f32,
         counts: &'a mut RayCounts,
-        rng: &'a mut Rng,
         out: WaveOut<'a>,
-        path: u32,
     ) -> Self {
         PathTracer {
             scene,
             accel,
             media,
-            colour,
-            active,
+            lane_table,
+            paths,
             max_depth: settings.max_depth,
             split: settings.split,
             roulette: settings.roulette,
             offset_floor,
             counts,
-            rng,
             out,
-            path,
+            path: 0,
+            colour: Colour::Rgb,
+            active: Vec4::ZERO,
+            media_path: u32::MAX,
         }
     }
 
-    /// The path's active lanes after the step (a dispersive refraction may have left only
-    /// the hero's).
-    pub fn active(&self) -> Vec4 {
-        self.active
+    /// The random numbers of the path being shaded.
+    #[inline]
+    fn rng(&mut self) -> &mut Rng {
+        &mut self.paths.rngs[self.path as usize]
     }
 
     /// Illuminant-type RGB (environment, emission, lights) as lane values.
@@ -527,25 +547,51 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
 
     /// Queues a continuation ray of this path for the next wave.
     #[inline]
-    fn push(&mut self, kind: RayKind, seg: Segment) {
+    fn push(&mut self, kind: RayKind, seg: Segment, ray: Ray) {
         match kind {
             RayKind::Reflection => {
                 self.counts.reflection += 1;
                 self.out.reflected.push(seg);
+                self.out.reflected_rays.push(ray);
             }
             RayKind::Refraction => {
                 self.counts.refraction += 1;
                 self.out.refracted.push(seg);
+                self.out.refracted_rays.push(ray);
             }
         }
     }
 
-    /// Shades `seg`, whose closest hit is `hit`: returns the radiance the vertex adds to the
-    /// path (emission, direct sunlight), weighted by the segment's throughput from the camera;
-    /// records an escape if the ray left the scene (see [`Escape`]); queues the path's next
-    /// rays (one, or both branches of a split dielectric) in the [`WaveOut`].
-    pub fn shade(&mut self, seg: &Segment, hit: Option<Hit>) -> Vec4 {
-        let (ray, depth, stack) = (seg.ray, seg.depth, seg.stack);
+    /// Shades `seg`, whose closest hit is `hit`: adds the radiance the vertex adds to the path
+    /// (emission, direct sunlight), weighted by the segment's throughput from the camera, to
+    /// the path's radiance; records an escape if the ray left the scene (see [`Escape`]); queues
+    /// the path's next rays (one, or both branches of a split dielectric) in the [`WaveOut`].
+    #[inline]
+    pub fn shade(&mut self, seg: &Segment, ray: &Ray, hit: Option<Hit>) {
+        let k = seg.path as usize;
+        self.path = seg.path;
+        self.active = self.paths.active[k];
+        self.colour = match self.lane_table {
+            None => Colour::Rgb,
+            Some(table) => {
+                let sample = self.paths.samples[k];
+                if seg.path != self.media_path {
+                    // The lazily evaluated media belong to one path at a time.
+                    self.media.start_path(sample);
+                    self.media_path = seg.path;
+                }
+                Colour::Spectral(table, sample)
+            }
+        };
+        let l = self.vertex(seg, ray, hit);
+        self.paths.active[k] = self.active;
+        self.paths.radiance[k] += l;
+    }
+
+    /// The shading of [`shade`](Self::shade) for the path set up there: returns the radiance
+    /// the vertex adds.
+    fn vertex(&mut self, seg: &Segment, ray: &Ray, hit: Option<Hit>) -> Vec4 {
+        let (depth, stack) = (seg.depth, seg.stack);
         let mut beta = seg.weight;
         let (absorbing, sigma_a) = {
             let m = self.media.get(stack.current());
@@ -557,12 +603,12 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
                 self.out.escapes.push(Escape {
                     path: self.path,
                     weight: beta * self.active,
-                    dir: ray.dir,
                 });
+                self.out.escape_dirs.push(ray.dir);
             }
             return Vec4::ZERO;
         };
-        let sh = self.scene.shading(&ray, &h);
+        let sh = self.scene.shading(ray, &h);
         if absorbing {
             // Beer–Lambert over the segment just travelled: Tr = exp(−σa d).
             let d = h.t * ray.dir.length();
@@ -578,7 +624,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
                     Colour::Spectral(..) => self.mean_active(tr),
                 }
                 .clamp(0.0, 1.0);
-                if p <= 0.0 || self.rng.uniform() >= p {
+                if p <= 0.0 || self.rng().uniform() >= p {
                     return Vec4::ZERO;
                 }
                 beta *= tr / p;
@@ -595,15 +641,15 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
             return total;
         }
         let event = match material.surface {
-            Surface::Diffuse => self.diffuse(&ray, &sh, material.kd, depth, stack),
+            Surface::Diffuse => self.diffuse(ray, &sh, material.kd, depth, stack),
             Surface::Mirror => {
                 let dir = reflect_off(-ray.dir, &sh);
                 let ks = self.albedo(material.ks);
                 self.continue_with(ks, &sh, dir, depth, stack)
             }
-            Surface::Metal => self.metal(&ray, &sh, depth, stack),
+            Surface::Metal => self.metal(ray, &sh, depth, stack),
             Surface::Dielectric | Surface::AbsorbingDielectric => {
-                self.dielectric(&ray, &sh, depth, stack, beta)
+                self.dielectric(ray, &sh, depth, stack, beta)
             }
         };
         total += beta * event.radiance;
@@ -612,12 +658,11 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
             if weight != Vec4::ZERO {
                 let seg = Segment {
                     path: self.path,
-                    ray: next.ray,
                     depth: depth + 1,
                     stack: next.stack,
                     weight,
                 };
-                self.push(next.kind, seg);
+                self.push(next.kind, seg, next.ray);
             }
         }
         total
@@ -636,7 +681,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         let mut w = albedo * self.active;
         if depth >= self.split {
             let p = w.max_element().min(1.0);
-            if p <= 0.0 || self.rng.uniform() >= p {
+            if p <= 0.0 || self.rng().uniform() >= p {
                 return Event::STOP;
             }
             w /= p;
@@ -676,7 +721,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
                 }
             }
         }
-        let (u1, u2) = self.rng.uniform2();
+        let (u1, u2) = self.rng().uniform2();
         let mut dir = cosine_hemisphere(n, u1, u2);
         if dir.dot(ng) <= 0.0 {
             // A shading normal tilted past the geometric one sent the sample below the surface:
@@ -716,7 +761,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         if depth >= self.split {
             // Roulette: continue with p = mean(R), weight R/p.
             let p = self.mean_active(w).min(1.0);
-            if p <= 0.0 || self.rng.uniform() >= p {
+            if p <= 0.0 || self.rng().uniform() >= p {
                 return Event::STOP;
             }
             w /= p;
@@ -798,30 +843,28 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         if depth < self.split {
             // Splitting: L = R·L_r + (n_i/n_t)²·T·L_t, both branches traced.
             let path = self.path;
-            let branch = |ray, stack, weight| Segment {
+            let branch = |stack, weight| Segment {
                 path,
-                ray,
                 depth: depth + 1,
                 stack,
                 weight,
             };
             if r.max_element() > 0.0 {
-                self.push(RayKind::Reflection, branch(reflected, stack, beta * r));
+                let seg = branch(stack, beta * r);
+                self.push(RayKind::Reflection, seg, reflected);
             }
             if let Some(dir) = refracted {
                 if t.max_element() > 0.0 {
                     let tr = spawn(sh.p, sh.ng, dir, self.offset_floor);
-                    self.push(
-                        RayKind::Refraction,
-                        branch(tr, next_stack, beta * t * scale),
-                    );
+                    let seg = branch(next_stack, beta * t * scale);
+                    self.push(RayKind::Refraction, seg, tr);
                 }
             }
             return Event::STOP;
         }
         // Russian roulette: reflect with probability p = R (mean over the lanes), else refract.
         let p = self.mean_active(r).clamp(0.0, 1.0);
-        if self.rng.uniform() < p {
+        if self.rng().uniform() < p {
             Event::follow(reflected, r / p, stack, RayKind::Reflection)
         } else {
             let Some(dir) = refracted else {
