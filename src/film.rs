@@ -113,14 +113,7 @@ pub struct ShiftedSums<T> {
 
 impl<T> ShiftedSums<T>
 where
-    T: Copy
-        + Default
-        + ClampNegative
-        + std::ops::Add<Output = T>
-        + std::ops::Sub<Output = T>
-        + std::ops::Mul<Output = T>
-        + std::ops::Div<f64, Output = T>
-        + std::ops::AddAssign,
+    T: Copy + std::ops::Sub<Output = T> + std::ops::Mul<Output = T> + std::ops::AddAssign,
 {
     #[inline]
     pub fn add(&mut self, x: T) {
@@ -132,7 +125,46 @@ where
         self.sum += d;
         self.sum_sq += d * d;
     }
+}
 
+impl ShiftedSums<glam::Vec4> {
+    /// A run of samples (R, G, B, luminance) in f32 lanes as f64 statistics of the luminance
+    /// and of the three channels. (The render loop's per-pass runs are a few samples long, so
+    /// f32 sums of their shifted values lose nothing that matters to a variance.)
+    pub fn stats_rgb_luminance(&self) -> (Welford, Welford3) {
+        let wide = |v: glam::Vec4| (v.w as f64, v.truncate().as_dvec3());
+        let ((shift_l, shift_c), (sum_l, sum_c), (sq_l, sq_c)) =
+            (wide(self.shift), wide(self.sum), wide(self.sum_sq));
+        (
+            ShiftedSums {
+                n: self.n,
+                shift: shift_l,
+                sum: sum_l,
+                sum_sq: sq_l,
+            }
+            .stats(),
+            ShiftedSums {
+                n: self.n,
+                shift: shift_c,
+                sum: sum_c,
+                sum_sq: sq_c,
+            }
+            .stats(),
+        )
+    }
+}
+
+impl<T> ShiftedSums<T>
+where
+    T: Copy
+        + Default
+        + ClampNegative
+        + std::ops::Add<Output = T>
+        + std::ops::Sub<Output = T>
+        + std::ops::Mul<Output = T>
+        + std::ops::Div<f64, Output = T>
+        + std::ops::AddAssign,
+{
     /// The run as mean and sum of squared deviations.
     pub fn stats(&self) -> RunningStats<T> {
         if self.n == 0 {
@@ -541,6 +573,57 @@ mod tests {
         assert_eq!(same.stats().m2, 0.0);
         assert_eq!(same.stats().mean, 1e6 + 0.1);
         assert_eq!(ShiftedSums::<f64>::default().stats(), Welford::default());
+    }
+
+    /// The render loop's per-pass runs in f32 lanes (R, G, B, luminance), merged in f64, give
+    /// the luminance's and the channels' mean and variance of the mean as a two-pass f64
+    /// computation does (to f32 precision), on HDR-like samples: a bright mean with small
+    /// spread, and a spread over three decades.
+    #[test]
+    fn four_lane_runs_match_two_pass_statistics() {
+        for (offset, scale) in [(1000.0f32, 0.5f32), (0.0, 2000.0)] {
+            let xs: Vec<Vec3> = (0..64)
+                .map(|i| {
+                    let t = i as f32;
+                    let u = |f: f32| 0.5 + 0.5 * (f * t).sin();
+                    Vec3::new(u(1.3), u(0.7), u(2.9).powi(3)) * scale + Vec3::splat(offset)
+                })
+                .collect();
+            let lum = |x: Vec3| x.dot(Vec3::new(0.2126, 0.7152, 0.0722));
+            let (mut l, mut c) = (Welford::default(), Welford3::default());
+            for chunk in xs.chunks(8) {
+                let mut sums = ShiftedSums::default();
+                for x in chunk {
+                    sums.add(glam::Vec4::from((*x, lum(*x))));
+                }
+                let (sl, sc) = sums.stats_rgb_luminance();
+                l.merge(&sl);
+                c.merge(&sc);
+            }
+            let n = xs.len() as f64;
+            let wide: Vec<glam::DVec3> = xs.iter().map(|x| x.as_dvec3()).collect();
+            let mean = wide.iter().copied().sum::<glam::DVec3>() / n;
+            let var = wide
+                .iter()
+                .map(|x| (*x - mean) * (*x - mean))
+                .sum::<glam::DVec3>()
+                / ((n - 1.0) * n);
+            let lums: Vec<f64> = xs.iter().map(|x| lum(*x) as f64).collect();
+            let lmean = lums.iter().sum::<f64>() / n;
+            let lvar =
+                lums.iter().map(|x| (x - lmean) * (x - lmean)).sum::<f64>() / ((n - 1.0) * n);
+            let close = |a: f64, b: f64| (a - b).abs() <= 2e-5 * b.abs().max(1e-6);
+            assert_eq!((l.n, c.n), (64, 64));
+            assert!(
+                close(l.mean, lmean) && close(l.variance_of_mean(), lvar),
+                "{l:?} {lvar}"
+            );
+            for k in 0..3 {
+                assert!(close(c.mean[k], mean[k]), "{k}: {} {}", c.mean[k], mean[k]);
+                let v = c.variance_of_mean()[k];
+                assert!(close(v, var[k]), "{k}: {v} {}", var[k]);
+            }
+        }
     }
 
     /// The same pixels give the same file, byte for byte: an image of many tiles, whose

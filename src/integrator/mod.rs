@@ -19,7 +19,6 @@ use crate::film::{Film, ShiftedSums, Welford, Welford3};
 use crate::rng::Rng;
 use crate::scene::{Mode, RenderSettings, Scene};
 use crate::spectrum::{LaneSample, LaneTable};
-use glam::DVec3;
 use glam::{Vec3, Vec4};
 
 use path::{Escape, MediaTable, MediumSample, PathMedia, PathTracer, Paths, Segment, WaveOut};
@@ -95,8 +94,8 @@ pub const RGB_LANE_WAVELENGTHS: [f32; 4] = [700.0, 550.0, 425.0, 550.0];
 
 struct TileResult {
     sum: Vec<Vec3>,
-    luminance: Vec<ShiftedSums<f64>>,
-    channels: Vec<ShiftedSums<DVec3>>,
+    /// Per pixel: the pass's samples as (R, G, B, luminance).
+    stats: Vec<ShiftedSums<Vec4>>,
     rays: RayCounts,
 }
 
@@ -136,8 +135,9 @@ impl TileFilm {
         self.samples += self.sum.len() as u64 * spp as u64;
         for k in 0..self.sum.len() {
             self.sum[k] += pass.sum[k];
-            self.luminance[k].merge(&pass.luminance[k].stats());
-            self.channels[k].merge(&pass.channels[k].stats());
+            let (luminance, channels) = pass.stats[k].stats_rgb_luminance();
+            self.luminance[k].merge(&luminance);
+            self.channels[k].merge(&channels);
         }
     }
 }
@@ -303,8 +303,7 @@ impl<T: Traverse> Context<'_, T> {
         let spp = samples.len();
         let mut tile = TileResult {
             sum: vec![Vec3::ZERO; n],
-            luminance: vec![ShiftedSums::default(); n],
-            channels: vec![ShiftedSums::default(); n],
+            stats: vec![ShiftedSums::default(); n],
             rays: RayCounts::default(),
         };
         // A batch: the pass's samples of up to `BATCH_PIXELS` pixels of the tile.
@@ -348,8 +347,7 @@ impl<T: Traverse> Context<'_, T> {
         for (i, radiance) in batch.radiance.chunks(spp).enumerate() {
             let px = first + i;
             // The pixel's sums, kept in registers over its samples.
-            let (mut sum, mut luminance, mut channels) =
-                (tile.sum[px], tile.luminance[px], tile.channels[px]);
+            let (mut sum, mut stats) = (tile.sum[px], tile.stats[px]);
             let mut non_finite = 0;
             for (j, l) in radiance.iter().enumerate() {
                 let rgb = match self.lane_table {
@@ -362,13 +360,12 @@ impl<T: Traverse> Context<'_, T> {
                 };
                 if rgb.is_finite() {
                     sum += rgb;
-                    luminance.add(LUMINANCE.dot(rgb) as f64);
-                    channels.add(rgb.as_dvec3());
+                    stats.add(Vec4::from((rgb, LUMINANCE.dot(rgb))));
                 } else {
                     non_finite += 1;
                 }
             }
-            (tile.sum[px], tile.luminance[px], tile.channels[px]) = (sum, luminance, channels);
+            (tile.sum[px], tile.stats[px]) = (sum, stats);
             tile.rays.non_finite += non_finite;
         }
     }
