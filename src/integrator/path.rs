@@ -449,16 +449,6 @@ fn reflect_off(wo: Vec3, sh: &SurfaceHit) -> Vec3 {
     }
 }
 
-/// `f` of each lane, or `f(0)` in every lane when the lanes are known to be `same`.
-#[inline]
-fn per_lane(same: bool, f: impl Fn(usize) -> f32) -> Vec4 {
-    if same {
-        Vec4::splat(f(0))
-    } else {
-        Vec4::from_array(std::array::from_fn(f))
-    }
-}
-
 /// The lanes that carry radiance at the start of a path: R, G, B in RGB mode (lane 3 unused),
 /// all four wavelengths in spectral mode.
 #[inline]
@@ -826,19 +816,14 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         } else {
             (ng, optics::reflect(wo, ng), optics::refract(wo, ng, eta))
         };
-        let cos_i = wo.dot(n).clamp(0.0, 1.0) as f64;
-        // Without dispersion every lane has the same indices: evaluate once.
-        let same = !(di || dt);
+        let cos_i = wo.dot(n).clamp(0.0, 1.0);
+        // Every lane at its own indices (all alike without dispersion).
         let r = match refracted {
             None => Vec4::ONE,
-            Some(_) => per_lane(same, |l| {
-                optics::fresnel_dielectric(cos_i, ni_lanes[l] as f64, nt_lanes[l] as f64).r as f32
-            }),
+            Some(_) => optics::fresnel_dielectric_lanes(cos_i, ni_lanes, nt_lanes),
         } * self.active;
         let t = (Vec4::ONE - r) * self.active;
-        let scale = per_lane(same, |l| {
-            optics::radiance_scale_on_transmission(ni_lanes[l] as f64, nt_lanes[l] as f64) as f32
-        });
+        let scale = optics::radiance_scale_on_transmission_lanes(ni_lanes, nt_lanes);
         let reflected = spawn(sh.p, sh.ng, reflected_dir, self.offset_floor);
         if depth < self.split {
             // Splitting: L = R·L_r + (n_i/n_t)²·T·L_t, both branches traced.

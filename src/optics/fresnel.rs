@@ -165,6 +165,34 @@ fn reflectance_complex(a: Complex64, b: Complex64) -> f64 {
     (a - b).norm_sqr() / den
 }
 
+/// [`fresnel_dielectric`]'s unpolarised R for four lanes at once in f32 — each lane its own
+/// pair of real indices, one angle of incidence — as the path tracer needs it for a dispersive
+/// interface (and, in every lane alike, for a plain one):
+///
+/// * **sin² θ_t = (n_i / n_t)² sin² θ_i**; R = 1 in a lane where it is ≥ 1 (total internal
+///   reflection);
+/// * **r⊥ = (n_i cos θ_i − n_t cos θ_t) / (n_i cos θ_i + n_t cos θ_t)**,
+///   **r∥ = (n_t cos θ_i − n_i cos θ_t) / (n_t cos θ_i + n_i cos θ_t)**;
+/// * R = (r⊥² + r∥²) / 2, each term clamped to [0, 1]; 0 where n_i = n_t (no interface) and
+///   a term is 1 where its denominator is 0 (grazing incidence).
+///
+/// `cos_i` is used as |cos_i| clamped to 1, as in the f64 function, which stays the reference.
+#[inline]
+pub fn fresnel_dielectric_lanes(cos_i: f32, n_i: Vec4, n_t: Vec4) -> Vec4 {
+    let c = Vec4::splat(cos_i.abs().min(1.0));
+    let ratio = n_i / n_t;
+    let sin2_t = ratio * ratio * (Vec4::ONE - c * c);
+    let cos_t = (Vec4::ONE - sin2_t).max(Vec4::ZERO).sqrt();
+    let squared = |num: Vec4, den: Vec4| {
+        let q = ratio_or_one(num, den);
+        (q * q).min(Vec4::ONE)
+    };
+    let r_perp = squared(n_i * c - n_t * cos_t, n_i * c + n_t * cos_t);
+    let r_par = squared(n_t * c - n_i * cos_t, n_t * c + n_i * cos_t);
+    let r = Vec4::select(sin2_t.cmpge(Vec4::ONE), Vec4::ONE, 0.5 * (r_perp + r_par));
+    Vec4::select(n_i.cmpeq(n_t), Vec4::ZERO, r)
+}
+
 /// Unpolarised Fresnel reflectance of a conductor seen from a **non-absorbing** medium, four
 /// lanes at once in f32 — the closed form of [`fresnel_complex`] for that case (Born & Wolf;
 /// pbrt-v3's `FrConductor`), with only real square roots. With the relative index
@@ -283,6 +311,18 @@ mod tests {
             // The complex formula with k = 0 gives the same, TIR included.
             let fc = fresnel_complex(cos_deg(theta), c(n_i, 0.0), c(n_t, 0.0));
             assert_fresnel(fc, rs, rp, r, &format!("{what} (complex, k = 0)"));
+            // And the f32 four-lane form, in a lane next to other pairs of indices.
+            let lanes = fresnel_dielectric_lanes(
+                cos_deg(theta) as f32,
+                Vec4::new(1.0, n_i as f32, 1.33, 2.4),
+                Vec4::new(1.0, n_t as f32, 1.0, 1.0),
+            );
+            assert!(
+                (lanes.y as f64 - r).abs() < 2e-6,
+                "{what} (lanes): {}",
+                lanes.y
+            );
+            assert_eq!(lanes.x, 0.0, "{what}: equal indices reflect nothing");
         }
     }
 
@@ -552,6 +592,30 @@ mod tests {
             let got = fresnel_conductor(cos_i as f32, lanes, kappa);
             prop_assert!((got.x as f64 - want).abs() < 1e-5, "{} vs {}", got.x, want);
             prop_assert!(got.cmpge(Vec4::ZERO).all() && got.cmple(Vec4::splat(1.0 + 1e-6)).all());
+        }
+
+        /// The f32 four-lane form equals the f64 function lane by lane, total internal
+        /// reflection and equal indices included.
+        #[test]
+        fn prop_dielectric_lanes_equal_f64(
+            cos_i in -1.0f64..=1.0,
+            pairs in proptest::array::uniform4((1.0f64..2.6, 1.0f64..2.6)),
+            equal in proptest::bool::weighted(0.1),
+        ) {
+            let pairs = pairs.map(|(a, b)| if equal { (a, a) } else { (a, b) });
+            let n_i = Vec4::from_array(pairs.map(|p| p.0 as f32));
+            let n_t = Vec4::from_array(pairs.map(|p| p.1 as f32));
+            let got = fresnel_dielectric_lanes(cos_i as f32, n_i, n_t);
+            let cos_i = cos_i as f32 as f64;
+            for l in 0..4 {
+                let (a, b) = (n_i[l] as f64, n_t[l] as f64);
+                // Near the critical angle R is steep in cos θ_t = √(1 − sin²θ_t): f32 rounding
+                // of sin²θ_t (~10⁻⁷) moves it by ~10⁻⁶ / cos θ_t, and the tolerance grows so.
+                let sin2_t = (a / b).powi(2) * (1.0 - cos_i * cos_i);
+                let tol = 2e-5 + 1e-6 / (1.0 - sin2_t).abs().sqrt();
+                let want = fresnel_dielectric(cos_i, a, b).r;
+                prop_assert!((got[l] as f64 - want).abs() < tol, "lane {l}: {} vs {want}", got[l]);
+            }
         }
 
         #[test]

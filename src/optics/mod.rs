@@ -32,8 +32,11 @@ mod snell;
 
 pub use absorption::{beer_lambert, sigma_a};
 pub use fresnel::{
-    fresnel_complex, fresnel_conductor, fresnel_dielectric, normal_incidence_reflectance,
-    transmittance, Fresnel,
+    fresnel_complex, fresnel_conductor, fresnel_dielectric, fresnel_dielectric_lanes,
+    normal_incidence_reflectance, transmittance, Fresnel,
 };
 pub use reflect::reflect;
-pub use snell::{brewster_angle, critical_angle, radiance_scale_on_transmission, refract};
+pub use snell::{
+    brewster_angle, critical_angle, radiance_scale_on_transmission,
+    radiance_scale_on_transmission_lanes, refract,
+};

@@ -1,6 +1,6 @@
 //! Snell's law: the refracted direction, the special angles, and the radiance scale on crossing.
 
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 
 /// Refraction by Snell's law, **n_i sin θ_i = n_t sin θ_t**, in vector form:
 ///
@@ -69,6 +69,14 @@ pub fn brewster_angle(n_i: f64, n_t: f64) -> f64 {
 /// path that enters and leaves the same medium gets `(n_a/n_b)² (n_b/n_a)² = 1`, so the factor
 /// only matters for paths that end (on a light or the environment) inside another medium.
 pub fn radiance_scale_on_transmission(n_i: f64, n_t: f64) -> f64 {
+    let ratio = n_i / n_t;
+    ratio * ratio
+}
+
+/// [`radiance_scale_on_transmission`], **(n_i / n_t)²**, for four lanes at once in f32 (each
+/// lane its own pair of indices), as the path tracer applies it.
+#[inline]
+pub fn radiance_scale_on_transmission_lanes(n_i: Vec4, n_t: Vec4) -> Vec4 {
     let ratio = n_i / n_t;
     ratio * ratio
 }
