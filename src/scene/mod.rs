@@ -10,7 +10,7 @@ use crate::environment::Environment;
 use crate::error::{Error, Result};
 use crate::media::{MediaLibrary, Medium};
 use file::{Scale, SceneFile};
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 use mesh::{NormalMode, TriMesh};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -595,26 +595,33 @@ impl Scene {
     pub fn shading(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
         match &self.geometries[hit.geom_id as usize] {
             Geometry::Mesh(m) => {
-                let tri = m.indices[hit.prim_id as usize];
-                let [p0, p1, p2] = tri.map(|i| m.positions[i as usize]);
+                // In SIMD registers (`Vec3A`): the same operations lane by lane.
+                let [i0, i1, i2] = m.indices[hit.prim_id as usize].map(|i| i as usize);
+                let at = |v: &[Vec3], i: usize| Vec3A::from(v[i]);
+                let (p0, p1, p2) = (
+                    at(&m.positions, i0),
+                    at(&m.positions, i1),
+                    at(&m.positions, i2),
+                );
                 let w = 1.0 - hit.u - hit.v;
                 let p = w * p0 + hit.u * p1 + hit.v * p2;
                 let ng = (p1 - p0).cross(p2 - p0).normalize_or_zero();
                 let ns = if m.normals.is_empty() {
                     ng
                 } else {
-                    let [n0, n1, n2] = tri.map(|i| m.normals[i as usize]);
-                    let n = (w * n0 + hit.u * n1 + hit.v * n2).normalize_or_zero();
-                    if n == Vec3::ZERO {
+                    let n = &m.normals;
+                    let n =
+                        (w * at(n, i0) + hit.u * at(n, i1) + hit.v * at(n, i2)).normalize_or_zero();
+                    if n == Vec3A::ZERO {
                         ng
                     } else {
                         n
                     }
                 };
                 SurfaceHit {
-                    p,
-                    ng,
-                    ns,
+                    p: p.into(),
+                    ng: ng.into(),
+                    ns: ns.into(),
                     material: m.material_ids[hit.prim_id as usize],
                     t: hit.t,
                 }
