@@ -293,7 +293,7 @@ impl<'a> PathMedia<'a> {
     }
 
     /// Medium `id` at the current path's wavelengths.
-    #[inline]
+    #[inline(always)]
     pub fn get(&mut self, id: u16) -> &MediumSample {
         let id = id as usize;
         if let Some(table) = self.table {
