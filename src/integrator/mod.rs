@@ -433,7 +433,6 @@ impl<T: Traverse> Context<'_, T> {
                 let key = crate::rng::mix64(pixel ^ settings.seed.rotate_left(32)) as u32;
                 crate::rng::Permutation::new(settings.spp, key)
             });
-            let first = batch.rays.len();
             let pixel_key = Rng::pixel_key(pixel);
             // Film positions and random numbers per sample, then the rays four at a time.
             let (mut fx, mut fy) = ([0.0f32; MAX_PASS_SPP], [0.0f32; MAX_PASS_SPP]);
@@ -448,9 +447,7 @@ impl<T: Traverse> Context<'_, T> {
                     let u = (stratum as f32 + rng.uniform()) * inv_spp;
                     batch.samples.push(LaneSample::new(u));
                 }
-                batch.active.push(path::initial_lanes(settings.mode));
                 batch.rngs.push(rng);
-                batch.radiance.push(Vec4::ZERO);
             }
             let n = samples.len();
             for i in (0..n).step_by(4) {
@@ -458,12 +455,17 @@ impl<T: Traverse> Context<'_, T> {
                     Vec4::from_slice(&fx[i..i + 4]),
                     Vec4::from_slice(&fy[i..i + 4]),
                 );
-                for (j, ray) in rays.into_iter().take(n - i).enumerate() {
-                    batch.rays.push(ray);
-                    batch.wave.push(Segment::camera((first + i + j) as u32));
-                }
+                batch.rays.extend(rays.into_iter().take(n - i));
             }
         }
+        // Every path starts with no radiance and its mode's lanes, and its camera ray (path k's
+        // is ray k) as the first wave.
+        let paths = batch.rngs.len();
+        batch.wave.extend((0..paths as u32).map(Segment::camera));
+        batch.radiance.resize(paths, Vec4::ZERO);
+        batch
+            .active
+            .resize(paths, path::initial_lanes(settings.mode));
     }
 
     /// Adds the environment's share of the batch's escaped rays to their paths' radiance,
