@@ -560,43 +560,41 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
     pub fn shade(&mut self, seg: &Segment, ray: &Ray, hit: Option<Hit>) {
         let k = seg.path as usize;
         self.path = seg.path;
+        if self.lane_table.is_some() && seg.path != self.media_path {
+            // The lazily evaluated media belong to one path at a time.
+            self.media.start_path(self.paths.samples[k]);
+            self.media_path = seg.path;
+        }
+        let Some(h) = hit else {
+            // Escaping to the environment (the most common segment, kept short): through an
+            // absorbing medium nothing arrives.
+            if !self.media.get(seg.stack.current()).absorbing {
+                self.out.escapes.push(Escape {
+                    path: seg.path,
+                    weight: seg.weight * self.paths.active[k],
+                });
+                self.out.escape_dirs.push(ray.dir);
+            }
+            return;
+        };
         self.active = self.paths.active[k];
         self.colour = match self.lane_table {
             None => Colour::Rgb,
-            Some(table) => {
-                let sample = self.paths.samples[k];
-                if seg.path != self.media_path {
-                    // The lazily evaluated media belong to one path at a time.
-                    self.media.start_path(sample);
-                    self.media_path = seg.path;
-                }
-                Colour::Spectral(table, sample)
-            }
+            Some(table) => Colour::Spectral(table, self.paths.samples[k]),
         };
-        let l = self.vertex(seg, ray, hit);
+        let l = self.vertex(seg, ray, h);
         self.paths.active[k] = self.active;
         self.paths.radiance[k] += l;
     }
 
-    /// The shading of [`shade`](Self::shade) for the path set up there: returns the radiance
-    /// the vertex adds.
-    fn vertex(&mut self, seg: &Segment, ray: &Ray, hit: Option<Hit>) -> Vec4 {
+    /// The shading of [`shade`](Self::shade) for the path set up there, at its closest hit
+    /// `h`: returns the radiance the vertex adds.
+    fn vertex(&mut self, seg: &Segment, ray: &Ray, h: Hit) -> Vec4 {
         let (depth, stack) = (seg.depth, seg.stack);
         let mut beta = seg.weight;
         let (absorbing, sigma_a) = {
             let m = self.media.get(stack.current());
             (m.absorbing, m.sigma_a)
-        };
-        let Some(h) = hit else {
-            // Escaping to the environment: through an absorbing medium nothing arrives.
-            if !absorbing {
-                self.out.escapes.push(Escape {
-                    path: self.path,
-                    weight: beta * self.active,
-                });
-                self.out.escape_dirs.push(ray.dir);
-            }
-            return Vec4::ZERO;
         };
         let sh = self.scene.shading(ray, &h);
         if absorbing {
