@@ -50,12 +50,14 @@ done
 if [ "$build" -eq 1 ]; then cargo build --release -q; fi
 # A target directory shared by several work trees holds one release/specula, the last one
 # linked by any of them: take the binary whose debug info names this tree (its DWARF comp_dir)
-# from release/deps, and copy it, so that a concurrent build cannot swap it mid-run.
+# from release/deps (the command-line program, not a test binary: it answers --version), and
+# copy it, so that a concurrent build cannot swap it mid-run.
 pick_bin() {
   local f
   for f in $(ls -t "$target"/release/deps/specula-* 2>/dev/null); do
     case "$f" in *.d) continue ;; esac
     [ -x "$f" ] || continue
+    "$f" --version 2>/dev/null | grep -q '^specula ' || continue
     if [ "$(strings "$f" | grep -cx "$root")" -gt 0 ]; then echo "$f"; return; fi
   done
   echo "$bin"
