@@ -198,15 +198,19 @@ impl ClampNegative for glam::DVec3 {
 }
 
 impl Film {
+    /// An empty film. Its buffers (≈ 96 bytes a pixel, 25 MiB at 512×512) are filled by the
+    /// current rayon pool's threads together: the first touch of fresh memory is a page fault
+    /// per 4 KiB, and on a VM those cost microseconds each.
     pub fn new(width: u32, height: u32) -> Self {
+        use rayon::iter::{repeat_n, ParallelIterator};
         let n = width as usize * height as usize;
         Film {
             width,
             height,
-            sum: vec![Vec3::ZERO; n],
-            count: vec![0; n],
-            luminance: vec![Welford::default(); n],
-            channels: vec![Welford3::default(); n],
+            sum: repeat_n(Vec3::ZERO, n).collect(),
+            count: repeat_n(0, n).collect(),
+            luminance: repeat_n(Welford::default(), n).collect(),
+            channels: repeat_n(Welford3::default(), n).collect(),
         }
     }
 

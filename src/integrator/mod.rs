@@ -99,45 +99,65 @@ struct TileResult {
     rays: RayCounts,
 }
 
-/// A tile's share of the film, accumulated over the passes.
-struct TileFilm {
-    x0: u32,
-    y0: u32,
-    w: u32,
-    h: u32,
-    sum: Vec<Vec3>,
-    luminance: Vec<Welford>,
-    channels: Vec<Welford3>,
+/// A tile's share of the film, accumulated over the passes: its rows of the film's buffers,
+/// written in place (no per-tile copy of the film: on this VM, faulting in fresh memory costs
+/// ≈ 2 µs a page, and a render's film statistics are ≈ 96 bytes a pixel).
+struct TileFilm<'f> {
+    sum: Vec<&'f mut [Vec3]>,
+    count: Vec<&'f mut [u32]>,
+    luminance: Vec<&'f mut [Welford]>,
+    channels: Vec<&'f mut [Welford3]>,
     rays: RayCounts,
     /// Pixel samples rendered (non-finite ones included).
     samples: u64,
 }
 
-impl TileFilm {
-    fn new(x0: u32, y0: u32, w: u32, h: u32) -> Self {
-        let n = (w * h) as usize;
-        TileFilm {
-            x0,
-            y0,
-            w,
-            h,
-            sum: vec![Vec3::ZERO; n],
-            luminance: vec![Welford::default(); n],
-            channels: vec![Welford3::default(); n],
-            rays: RayCounts::default(),
-            samples: 0,
+impl<'f> TileFilm<'f> {
+    /// The tiles of `film`, row-major, each with its rows of the film's buffers.
+    fn split(film: &'f mut Film) -> Vec<TileFilm<'f>> {
+        let (w, h) = (film.width as usize, film.height as usize);
+        let tile = TILE as usize;
+        let tiles_x = w.div_ceil(tile);
+        let mut tiles: Vec<TileFilm<'f>> = (0..tiles_x * h.div_ceil(tile))
+            .map(|_| TileFilm {
+                sum: Vec::with_capacity(tile),
+                count: Vec::with_capacity(tile),
+                luminance: Vec::with_capacity(tile),
+                channels: Vec::with_capacity(tile),
+                rays: RayCounts::default(),
+                samples: 0,
+            })
+            .collect();
+        // Row y's pixels x0..x0 + TILE go to tile (y / TILE, x0 / TILE).
+        fn rows<'f, T>(buffer: &'f mut [T], w: usize, mut put: impl FnMut(usize, &'f mut [T])) {
+            let (tile, tiles_x) = (TILE as usize, w.div_ceil(TILE as usize));
+            for (y, row) in buffer.chunks_mut(w).enumerate() {
+                for (tx, part) in row.chunks_mut(tile).enumerate() {
+                    put((y / tile) * tiles_x + tx, part);
+                }
+            }
         }
+        rows(&mut film.sum, w, |t, r| tiles[t].sum.push(r));
+        rows(&mut film.count, w, |t, r| tiles[t].count.push(r));
+        rows(&mut film.luminance, w, |t, r| tiles[t].luminance.push(r));
+        rows(&mut film.channels, w, |t, r| tiles[t].channels.push(r));
+        tiles
     }
 
-    /// Adds one pass over the tile.
+    /// Adds one pass over the tile, whose pixels are row-major in `pass`.
     fn merge(&mut self, pass: &TileResult, spp: u32) {
         self.rays.add(&pass.rays);
-        self.samples += self.sum.len() as u64 * spp as u64;
-        for k in 0..self.sum.len() {
-            self.sum[k] += pass.sum[k];
-            let (luminance, channels) = pass.stats[k].stats_rgb_luminance();
-            self.luminance[k].merge(&luminance);
-            self.channels[k].merge(&channels);
+        self.samples += pass.sum.len() as u64 * spp as u64;
+        let w = self.sum[0].len();
+        for (j, row) in self.sum.iter_mut().enumerate() {
+            for (i, sum) in row.iter_mut().enumerate() {
+                let k = j * w + i;
+                *sum += pass.sum[k];
+                let (luminance, channels) = pass.stats[k].stats_rgb_luminance();
+                self.luminance[j][i].merge(&luminance);
+                self.channels[j][i].merge(&channels);
+                self.count[j][i] = self.luminance[j][i].n;
+            }
         }
     }
 }
@@ -195,12 +215,11 @@ pub fn render<T: Traverse>(
     };
     let start = Instant::now();
     let (w, h) = (settings.width, settings.height);
-    // The film is kept tile by tile during the render, so that every pass merges its samples
-    // in parallel (no serial step between passes); it is assembled once at the end.
-    let mut tiles: Vec<TileFilm> = (0..h.div_ceil(TILE))
-        .flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE)))
-        .map(|(x0, y0)| TileFilm::new(x0, y0, TILE.min(w - x0), TILE.min(h - y0)))
-        .collect();
+    // Every tile writes its rows of the film, so that every pass merges its samples in
+    // parallel, in place (no serial step between passes, no assembly at the end).
+    let mut film = Film::new(w, h);
+    let mut tiles = TileFilm::split(&mut film);
+    let tiles_x = w.div_ceil(TILE);
     let rgb_media: Vec<MediumSample> = scene
         .media
         .iter()
@@ -227,36 +246,28 @@ pub fn render<T: Traverse>(
         let s1 = (s0 + PASS_SPP).min(settings.spp);
         let done = tiles
             .par_iter_mut()
-            .map(|tile| {
+            .enumerate()
+            .map(|(t, tile)| {
                 if control.cancel.load(Ordering::Relaxed) {
                     return 0;
                 }
-                let result = ctx.render_tile(tile.x0, tile.y0, s0..s1);
+                let (x0, y0) = ((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
+                let result = ctx.render_tile(x0, y0, s0..s1);
                 tile.merge(&result, s1 - s0);
-                (control.progress)((tile.w * tile.h * (s1 - s0)) as u64);
+                (control.progress)((result.sum.len() as u32 * (s1 - s0)) as u64);
                 1
             })
             .sum::<usize>();
         complete = done == tiles.len();
         s0 = s1;
     }
-    let mut film = Film::new(w, h);
     let mut rays = RayCounts::default();
     let mut samples_done = 0u64;
     for t in &tiles {
         rays.add(&t.rays);
         samples_done += t.samples;
-        for j in 0..t.h {
-            for i in 0..t.w {
-                let k = (j * t.w + i) as usize;
-                let p = ((t.y0 + j) * w + t.x0 + i) as usize;
-                film.sum[p] = t.sum[k];
-                film.count[p] = t.luminance[k].n;
-                film.luminance[p] = t.luminance[k];
-                film.channels[p] = t.channels[k];
-            }
-        }
     }
+    drop(tiles);
     RenderOutput {
         film,
         rays,
