@@ -452,6 +452,19 @@ pub struct EnvMap {
     sampler: Sampler,
 }
 
+/// The four texels (columns x0, x1, rows y0, y1) and weights of one bilinear lookup, and the
+/// factor on its result (the intensity, or 0 for an invalid direction).
+#[derive(Debug, Clone, Copy, Default)]
+struct Taps {
+    x0: i32,
+    x1: i32,
+    y0: i32,
+    y1: i32,
+    tx: f32,
+    ty: f32,
+    scale: f32,
+}
+
 /// Importance sampling tables, in the map's own (unrotated) frame: a piecewise-constant
 /// density over the lat-long parametrisation, mixed with a uniform-sphere density with weight
 /// `uniform_fraction`.
@@ -530,8 +543,10 @@ impl Environment {
     }
 
     /// [`radiance`](Self::radiance) of every direction of `dirs` into `out` (of the same
-    /// length). Lat-long maps work in blocks of [`LOOKUP_BLOCK`]: first the texel positions
-    /// of the whole block, four at a time in SIMD, then its bilinear lookups — independent
+    /// length). Lat-long maps work in blocks of [`LOOKUP_BLOCK`]: the block's directions are
+    /// copied into coordinate arrays, the bilinear taps of the whole block are computed from
+    /// them four at a time in SIMD (rotation, validity, (u, v), texel columns and rows with
+    /// their wrapping and clamping, weights), then its bilinear lookups run — independent
     /// loads, so that the processor overlaps their cache misses (the texels of a large map are
     /// rarely in cache for scattered directions). The result equals `radiance` up to f32
     /// rounding.
@@ -548,34 +563,36 @@ impl Environment {
             }
         };
         let image = &map.image;
+        let t = &image.texels;
+        let (w, h) = (image.width, image.height);
         for (dirs, out) in dirs.chunks(LOOKUP_BLOCK).zip(out.chunks_mut(LOOKUP_BLOCK)) {
-            // Texel coordinates, NaN for invalid directions.
-            let mut p = [Vec2::ZERO; LOOKUP_BLOCK];
-            for (dirs, p) in dirs.chunks(4).zip(p.chunks_mut(4)) {
-                let mut d4 = [Vec3::Z; 4];
-                d4[..dirs.len()].copy_from_slice(dirs);
-                let valid = d4.map(|d| d.is_finite() && d != Vec3::ZERO);
-                let local = d4.map(|d| map.world_to_local(d));
-                let x = Vec4::from_array(local.map(|d| d.x));
-                let y = Vec4::from_array(local.map(|d| d.y));
-                let z = Vec4::from_array(local.map(|d| d.z));
-                let (u, v) = latlong::dir_to_uv4(x, y, z);
-                let px = (u * image.size.x - 0.5).to_array();
-                let py = (v * image.size.y - 0.5).to_array();
-                for (l, p) in p.iter_mut().enumerate() {
-                    *p = if valid[l] {
-                        Vec2::new(px[l], py[l])
-                    } else {
-                        Vec2::NAN
-                    };
-                }
+            // The block's directions as coordinate arrays, padded with +Z.
+            let (mut xs, mut ys, mut zs) = (
+                [0.0f32; LOOKUP_BLOCK],
+                [0.0f32; LOOKUP_BLOCK],
+                [1.0f32; LOOKUP_BLOCK],
+            );
+            for (i, d) in dirs.iter().enumerate() {
+                (xs[i], ys[i], zs[i]) = (d.x, d.y, d.z);
             }
-            for (p, o) in p.iter().zip(out.iter_mut()) {
-                *o = if p.x.is_nan() {
-                    Vec3::ZERO
-                } else {
-                    map.intensity * image.bilinear_texels(*p, true)
-                };
+            // The bilinear taps of every lookup, four at a time.
+            let mut taps = [Taps::default(); LOOKUP_BLOCK];
+            for i in (0..dirs.len()).step_by(4) {
+                let x = Vec4::from_slice(&xs[i..i + 4]);
+                let y = Vec4::from_slice(&ys[i..i + 4]);
+                let z = Vec4::from_slice(&zs[i..i + 4]);
+                map.latlong_taps4(x, y, z, &mut taps[i..i + 4]);
+            }
+            for (tap, o) in taps.iter().zip(out.iter_mut()) {
+                // (Clamped again in integers: beyond 2²⁴ texels a side, the f32 texel
+                // coordinates are not exact.)
+                let row = |y: i32| (y as usize).min(h - 1) * w;
+                let column = |x: i32| (x as usize).min(w - 1);
+                let (r0, r1) = (row(tap.y0), row(tap.y1));
+                let (x0, x1) = (column(tap.x0), column(tap.x1));
+                let top = t[r0 + x0].lerp(t[r0 + x1], tap.tx);
+                let bottom = t[r1 + x0].lerp(t[r1 + x1], tap.tx);
+                *o = (tap.scale * top.lerp(bottom, tap.ty)).into();
             }
         }
     }
@@ -635,6 +652,50 @@ impl EnvMap {
 
     pub fn intensity(&self) -> f32 {
         self.intensity
+    }
+
+    /// The bilinear taps of the lat-long lookups of four world directions (x, y, z per
+    /// lane), into `taps`: the map's rotation, [`latlong::dir_to_uv4`], texel coordinates
+    /// p = uv · size − ½, then the four texels around p, wrapped in u and clamped in v, and
+    /// the weights, all lane-parallel. A zero or non-finite direction gets scale 0 (black)
+    /// and the taps of the image centre.
+    #[inline]
+    fn latlong_taps4(&self, x: Vec4, y: Vec4, z: Vec4, taps: &mut [Taps]) {
+        let zero = Vec4::ZERO;
+        let finite = x.is_finite_mask() & y.is_finite_mask() & z.is_finite_mask();
+        let null = x.cmpeq(zero) & y.cmpeq(zero) & z.cmpeq(zero);
+        let valid = finite & !null;
+        let (s, c) = self.rotation;
+        let (lx, lz) = (c * x - s * z, s * x + c * z);
+        let (u, v) = latlong::dir_to_uv4(lx, y, lz);
+        let half = Vec4::splat(0.5);
+        let (u, v) = (Vec4::select(valid, u, half), Vec4::select(valid, v, half));
+        let size = self.image.size;
+        let (w, h) = (Vec4::splat(size.x), Vec4::splat(size.y));
+        let (px, py) = (u * w - half, v * h - half);
+        let (fx, fy) = (px.floor(), py.floor());
+        let (tx, ty) = (px - fx, py - fy);
+        // p ∈ [−½, size − ½]: the column left of p is −1 (wrapping to w − 1) up to w − 1.
+        let x0 = Vec4::select(fx.cmplt(zero), fx + w, fx);
+        let x1 = x0 + Vec4::ONE;
+        let x1 = Vec4::select(x1.cmpge(w), x1 - w, x1);
+        let top = h - Vec4::ONE;
+        let (y0, y1) = (fy.max(zero).min(top), (fy + Vec4::ONE).max(zero).min(top));
+        let scale = Vec4::select(valid, Vec4::splat(self.intensity), zero);
+        let (x0, x1) = (x0.as_ivec4().to_array(), x1.as_ivec4().to_array());
+        let (y0, y1) = (y0.as_ivec4().to_array(), y1.as_ivec4().to_array());
+        let (tx, ty, scale) = (tx.to_array(), ty.to_array(), scale.to_array());
+        for (l, tap) in taps.iter_mut().enumerate() {
+            *tap = Taps {
+                x0: x0[l],
+                x1: x1[l],
+                y0: y0[l],
+                y1: y1[l],
+                tx: tx[l],
+                ty: ty[l],
+                scale: scale[l],
+            };
+        }
     }
 
     /// World → map frame: rotate by −rotation about +Y.
@@ -1095,11 +1156,18 @@ mod tests {
             let env = map(image.clone(), mapping, rotation);
             for i in 0..2000 {
                 let mut dirs = [rng.dir(), rng.dir() * 3.0, rng.dir(), rng.dir()];
-                match i % 5 {
+                match i % 7 {
                     0 => dirs[1] = Vec3::ZERO,
                     1 => dirs[2] = Vec3::new(f32::NAN, 0.0, 1.0),
                     2 => dirs[3] = Vec3::Y,
                     3 => dirs[0] = Vec3::new(0.0, 0.0, -1.0),
+                    4 => dirs[1] = Vec3::new(0.0, f32::NEG_INFINITY, 0.0),
+                    // Both sides of the lat-long seam (u = 0 ≡ 1, +Z) and the bottom pole.
+                    5 => {
+                        dirs[0] = Vec3::new(1e-6, 0.3, 1.0);
+                        dirs[2] = Vec3::new(-1e-6, -0.3, 1.0);
+                        dirs[3] = Vec3::NEG_Y;
+                    }
                     _ => {}
                 }
                 let mut four = [Vec3::ZERO; 4];
