@@ -93,7 +93,8 @@ pub const PASS_SPP: u32 = 8;
 pub const RGB_LANE_WAVELENGTHS: [f32; 4] = [700.0, 550.0, 425.0, 550.0];
 
 struct TileResult {
-    sum: Vec<Vec3>,
+    /// Per pixel: the pass's sum of the samples' (R, G, B, 0).
+    sum: Vec<Vec4>,
     /// Per pixel: the pass's samples as (R, G, B, luminance).
     stats: Vec<ShiftedSums<Vec4>>,
     rays: RayCounts,
@@ -152,7 +153,7 @@ impl<'f> TileFilm<'f> {
         for (j, row) in self.sum.iter_mut().enumerate() {
             for (i, sum) in row.iter_mut().enumerate() {
                 let k = j * w + i;
-                *sum += pass.sum[k];
+                *sum += pass.sum[k].truncate();
                 let (luminance, channels) = pass.stats[k].stats_rgb_luminance();
                 self.luminance[j][i].merge(&luminance);
                 self.channels[j][i].merge(&channels);
@@ -313,7 +314,7 @@ impl<T: Traverse> Context<'_, T> {
         let n = (tw * th) as usize;
         let spp = samples.len();
         let mut tile = TileResult {
-            sum: vec![Vec3::ZERO; n],
+            sum: vec![Vec4::ZERO; n],
             stats: vec![ShiftedSums::default(); n],
             rays: RayCounts::default(),
         };
@@ -361,17 +362,21 @@ impl<T: Traverse> Context<'_, T> {
             let (mut sum, mut stats) = (tile.sum[px], tile.stats[px]);
             let mut non_finite = 0;
             for (j, l) in radiance.iter().enumerate() {
+                // (R, G, B, 0), then with the luminance in the last lane (summed in the order
+                // of `Vec3::dot`).
                 let rgb = match self.lane_table {
-                    None => l.truncate(),
+                    None => l.with_w(0.0),
                     Some(table) => {
                         let k = i * spp + j;
                         let hero_only = batch.active[k] != Vec4::ONE;
-                        table.to_linear_srgb(&batch.samples[k], *l, hero_only)
+                        Vec4::from((table.to_linear_srgb(&batch.samples[k], *l, hero_only), 0.0))
                     }
                 };
-                if rgb.is_finite() {
+                let luminance = rgb.x * LUMINANCE.x + rgb.y * LUMINANCE.y + rgb.z * LUMINANCE.z;
+                let sample = rgb.with_w(luminance);
+                if sample.is_finite() {
                     sum += rgb;
-                    stats.add(Vec4::from((rgb, LUMINANCE.dot(rgb))));
+                    stats.add(sample);
                 } else {
                     non_finite += 1;
                 }
