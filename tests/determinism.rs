@@ -141,8 +141,92 @@ fn nan_in_mpml_is_rejected_at_load(_backend: Backend) {
     assert!(err.contains("nan.mpml:1:"), "{err}");
 }
 
+/// Renders `text` (built against `dir`) on `backend`, setting the cancel flag from the progress
+/// callback once `after` tile passes have finished.
+fn render_cancelled(
+    text: &str,
+    dir: &std::path::Path,
+    backend: Backend,
+    after: usize,
+) -> specula::integrator::RenderOutput {
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    let path = dir.join("test-scene.toml");
+    let file = specula::scene::file::SceneFile::parse(text, &path).unwrap();
+    let scene = specula::scene::Scene::build(&file, dir, &path).unwrap();
+    let shapes = scene.shapes();
+    let accel = specula::accel::Accel::build(backend, &shapes).unwrap();
+    let cancel = AtomicBool::new(after == 0);
+    let finished = AtomicUsize::new(0);
+    let progress = |_: u64| {
+        if finished.fetch_add(1, Ordering::SeqCst) + 1 >= after {
+            cancel.store(true, Ordering::SeqCst);
+        }
+    };
+    let control = specula::integrator::RenderControl {
+        cancel: &cancel,
+        progress: &progress,
+    };
+    specula::with_traverse!(&accel, a => specula::integrator::render(&scene, a, &scene.settings, &control))
+}
+
+/// A render cancelled part-way keeps exactly the tile passes it finished: every pixel has 0, 8
+/// or 16 samples, the render's sample count is their sum, the pixels that got both passes equal
+/// the full render's bit for bit, those with none are black and those with one are not. A
+/// render cancelled before it starts renders nothing. (40×36 pixels: 3×3 tiles, the last row
+/// and column partial; 16 spp: two passes of 8.)
+fn cancelled_render_keeps_finished_passes(backend: Backend) {
+    let dir = common::temp_dir(&format!("cancel-{}", backend.name()));
+    let head = common::SceneHead {
+        width: 40,
+        height: 36,
+        spp: 16,
+        ..common::SceneHead::DEFAULT
+    };
+    let text = head.scene(
+        "[[material]]\nname = \"grey\"\nkd = [0.5, 0.5, 0.5]\n\
+         [[sphere]]\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"grey\"\n",
+    );
+    let (full, _) = common::render_toml(&text, &dir, backend);
+    assert!(full.complete && full.film.count.iter().all(|&n| n == 16));
+
+    let none = render_cancelled(&text, &dir, backend, 0);
+    assert!(!none.complete);
+    assert_eq!(none.samples_done, 0);
+    assert!(none.film.count.iter().all(|&n| n == 0));
+    assert!(none.film.sum.iter().all(|&s| s == glam::Vec3::ZERO));
+
+    // 9 tiles a pass: cancelled after 12 tile passes, in the second pass.
+    let part = render_cancelled(&text, &dir, backend, 12);
+    assert!(!part.complete);
+    let counts = &part.film.count;
+    assert!(
+        counts.iter().all(|&n| [0, 8, 16].contains(&n)),
+        "{counts:?}"
+    );
+    let total: u64 = counts.iter().map(|&n| n as u64).sum();
+    assert_eq!(part.samples_done, total);
+    let both = counts.iter().filter(|&&n| n == 16).count();
+    assert!(
+        both > 0 && both < counts.len(),
+        "{both} pixels got both passes"
+    );
+    for (p, &n) in counts.iter().enumerate() {
+        let (sum, want) = (part.film.sum[p], full.film.sum[p]);
+        match n {
+            16 => assert_eq!(
+                sum.to_array().map(f32::to_bits),
+                want.to_array().map(f32::to_bits)
+            ),
+            0 => assert_eq!(sum, glam::Vec3::ZERO),
+            // The first pass only: on the white background or the grey sphere, never black.
+            _ => assert!(sum.min_element() > 0.0, "pixel {p}: {sum}"),
+        }
+    }
+}
+
 on_each_backend!(
     same_image_for_any_thread_count,
+    cancelled_render_keeps_finished_passes,
     provoking_scene_has_no_non_finite_samples,
     nan_in_mpml_is_rejected_at_load
 );
