@@ -109,8 +109,10 @@ EOF
       for v in ${variants[$mode]}; do
         for t in $mthreads; do
           # One warm-up (first, JIT-compiling) call and one timed call per repetition.
+          # A Mitsuba call that hangs (3.9's scalar_spectral did once on 1 thread) is given up
+          # after 120 s; render.py then leaves it out of its results.
           if python3 "$mitsuba" --scene "$scene" --variant "$v" --threads "$t" --width "$size" \
-              --height "$size" --spp "$spp" --repeats 1 --json "$out/mitsuba.json" \
+              --height "$size" --spp "$spp" --repeats 1 --timeout 120 --json "$out/mitsuba.json" \
               --exr-dir "$out" > "$out/mitsuba.log" 2>&1; then
             python3 - "$out/mitsuba.json" "$mode" "$rep" >> "$results" <<'EOF'
 import json, sys
