@@ -314,34 +314,55 @@ impl EnvImage {
     /// give); anything else is clamped to the image.
     #[inline]
     fn bilinear(&self, uv: Vec2, wrap_u: bool) -> Vec3 {
-        self.bilinear_texels(uv * self.size - 0.5, wrap_u)
+        self.fetch(&self.taps(uv * self.size - 0.5, wrap_u)).into()
     }
 
-    /// [`bilinear`](Self::bilinear) at texel coordinates `p = uv · size − ½`.
+    /// The taps of [`bilinear`](Self::bilinear) at texel coordinates `p = uv · size − ½`
+    /// (scale 1).
     #[inline]
-    fn bilinear_texels(&self, p: Vec2, wrap_u: bool) -> Vec3 {
-        let (w, h) = (self.width, self.height);
+    fn taps(&self, p: Vec2, wrap_u: bool) -> Taps {
+        let (w, h) = (self.width as i64, self.height as i64);
         // floor(p) for p ≥ −1 without libm's floorf (baseline x86-64 has no roundss): shift by
         // one, truncate, shift back. `as` saturates, so huge or NaN inputs stay in range.
         let (xi, yi) = ((p.x + 1.0) as i32 as i64 - 1, (p.y + 1.0) as i32 as i64 - 1);
         let (tx, ty) = (p.x - xi as f32, p.y - yi as f32);
         let (x0, x1) = if wrap_u {
-            let x0 = if (0..w as i64).contains(&xi) {
-                xi as usize
+            let x0 = if (0..w).contains(&xi) {
+                xi
             } else {
-                xi.rem_euclid(w as i64) as usize
+                xi.rem_euclid(w)
             };
             (x0, if x0 + 1 == w { 0 } else { x0 + 1 })
         } else {
-            let clamp = |x: i64| x.clamp(0, w as i64 - 1) as usize;
-            (clamp(xi), clamp(xi + 1))
+            (xi.clamp(0, w - 1), (xi + 1).clamp(0, w - 1))
         };
-        let clamp_y = |y: i64| y.clamp(0, h as i64 - 1) as usize * w;
-        let (r0, r1) = (clamp_y(yi), clamp_y(yi + 1));
+        let (y0, y1) = (yi.clamp(0, h - 1), (yi + 1).clamp(0, h - 1));
+        // In range of i32: an image has at most `MAX_TEXELS` texels.
+        Taps {
+            x0: x0 as i32,
+            x1: x1 as i32,
+            y0: y0 as i32,
+            y1: y1 as i32,
+            tx,
+            ty,
+            scale: 1.0,
+        }
+    }
+
+    /// The bilinear blend of the four texels of `tap`, times its scale. Columns and rows are
+    /// clamped to the image once more, in integers: the lat-long block's taps come from f32
+    /// texel coordinates, which are not exact beyond 2²⁴ texels a side.
+    #[inline]
+    fn fetch(&self, tap: &Taps) -> Vec3A {
+        let (w, h) = (self.width, self.height);
+        let row = |y: i32| (y as usize).min(h - 1) * w;
+        let column = |x: i32| (x as usize).min(w - 1);
+        let (r0, r1) = (row(tap.y0), row(tap.y1));
+        let (x0, x1) = (column(tap.x0), column(tap.x1));
         let t = &self.texels;
-        let top = t[r0 + x0].lerp(t[r0 + x1], tx);
-        let bottom = t[r1 + x0].lerp(t[r1 + x1], tx);
-        top.lerp(bottom, ty).into()
+        let top = t[r0 + x0].lerp(t[r0 + x1], tap.tx);
+        let bottom = t[r1 + x0].lerp(t[r1 + x1], tap.tx);
+        tap.scale * top.lerp(bottom, tap.ty)
     }
 }
 
@@ -453,7 +474,8 @@ pub struct EnvMap {
 }
 
 /// The four texels (columns x0, x1, rows y0, y1) and weights of one bilinear lookup, and the
-/// factor on its result (the intensity, or 0 for an invalid direction).
+/// factor on its result (1 for [`EnvImage::bilinear`]; in a lat-long block the intensity, or 0
+/// for an invalid direction).
 #[derive(Debug, Clone, Copy, Default)]
 struct Taps {
     x0: i32,
@@ -563,8 +585,6 @@ impl Environment {
             }
         };
         let image = &map.image;
-        let t = &image.texels;
-        let (w, h) = (image.width, image.height);
         for (dirs, out) in dirs.chunks(LOOKUP_BLOCK).zip(out.chunks_mut(LOOKUP_BLOCK)) {
             // The block's directions as coordinate arrays, padded with +Z.
             let (mut xs, mut ys, mut zs) = (
@@ -584,15 +604,7 @@ impl Environment {
                 map.latlong_taps4(x, y, z, &mut taps[i..i + 4]);
             }
             for (tap, o) in taps.iter().zip(out.iter_mut()) {
-                // (Clamped again in integers: beyond 2²⁴ texels a side, the f32 texel
-                // coordinates are not exact.)
-                let row = |y: i32| (y as usize).min(h - 1) * w;
-                let column = |x: i32| (x as usize).min(w - 1);
-                let (r0, r1) = (row(tap.y0), row(tap.y1));
-                let (x0, x1) = (column(tap.x0), column(tap.x1));
-                let top = t[r0 + x0].lerp(t[r0 + x1], tap.tx);
-                let bottom = t[r1 + x0].lerp(t[r1 + x1], tap.tx);
-                *o = (tap.scale * top.lerp(bottom, tap.ty)).into();
+                *o = image.fetch(tap).into();
             }
         }
     }
@@ -665,8 +677,7 @@ impl EnvMap {
         let finite = x.is_finite_mask() & y.is_finite_mask() & z.is_finite_mask();
         let null = x.cmpeq(zero) & y.cmpeq(zero) & z.cmpeq(zero);
         let valid = finite & !null;
-        let (s, c) = self.rotation;
-        let (lx, lz) = (c * x - s * z, s * x + c * z);
+        let (lx, lz) = self.rotate_to_local(x, z);
         let (u, v) = latlong::dir_to_uv4(lx, y, lz);
         let half = Vec4::splat(0.5);
         let (u, v) = (Vec4::select(valid, u, half), Vec4::select(valid, v, half));
@@ -700,8 +711,22 @@ impl EnvMap {
 
     /// World → map frame: rotate by −rotation about +Y.
     fn world_to_local(&self, d: Vec3) -> Vec3 {
+        let (x, z) = self.rotate_to_local(d.x, d.z);
+        Vec3::new(x, d.y, z)
+    }
+
+    /// [`world_to_local`](Self::world_to_local)'s rotation of the (x, z) coordinates, of one
+    /// direction (`f32`) or of four in lanes (`Vec4`).
+    #[inline]
+    fn rotate_to_local<T>(&self, x: T, z: T) -> (T, T)
+    where
+        T: Copy
+            + std::ops::Mul<f32, Output = T>
+            + std::ops::Add<Output = T>
+            + std::ops::Sub<Output = T>,
+    {
         let (s, c) = self.rotation;
-        Vec3::new(c * d.x - s * d.z, d.y, s * d.x + c * d.z)
+        (x * c - z * s, x * s + z * c)
     }
 
     /// Map frame → world: rotate by +rotation about +Y.
