@@ -104,6 +104,9 @@ struct TileResult {
 /// written in place (no per-tile copy of the film: on this VM, faulting in fresh memory costs
 /// ≈ 2 µs a page, and a render's film statistics are ≈ 96 bytes a pixel).
 struct TileFilm<'f> {
+    /// The tile's top-left pixel.
+    x0: u32,
+    y0: u32,
     sum: Vec<&'f mut [Vec3]>,
     count: Vec<&'f mut [u32]>,
     luminance: Vec<&'f mut [Welford]>,
@@ -120,7 +123,9 @@ impl<'f> TileFilm<'f> {
         let tile = TILE as usize;
         let tiles_x = w.div_ceil(tile);
         let mut tiles: Vec<TileFilm<'f>> = (0..tiles_x * h.div_ceil(tile))
-            .map(|_| TileFilm {
+            .map(|t| TileFilm {
+                x0: ((t % tiles_x) * tile) as u32,
+                y0: ((t / tiles_x) * tile) as u32,
                 sum: Vec::with_capacity(tile),
                 count: Vec::with_capacity(tile),
                 luminance: Vec::with_capacity(tile),
@@ -220,7 +225,6 @@ pub fn render<T: Traverse>(
     // parallel, in place (no serial step between passes, no assembly at the end).
     let mut film = Film::new(w, h);
     let mut tiles = TileFilm::split(&mut film);
-    let tiles_x = w.div_ceil(TILE);
     let rgb_media: Vec<MediumSample> = scene
         .media
         .iter()
@@ -247,13 +251,11 @@ pub fn render<T: Traverse>(
         let s1 = (s0 + PASS_SPP).min(settings.spp);
         let done = tiles
             .par_iter_mut()
-            .enumerate()
-            .map(|(t, tile)| {
+            .map(|tile| {
                 if control.cancel.load(Ordering::Relaxed) {
                     return 0;
                 }
-                let (x0, y0) = ((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
-                let result = ctx.render_tile(x0, y0, s0..s1);
+                let result = ctx.render_tile(tile.x0, tile.y0, s0..s1);
                 tile.merge(&result, s1 - s0);
                 (control.progress)((result.sum.len() as u32 * (s1 - s0)) as u64);
                 1
