@@ -141,20 +141,14 @@ fn nan_in_mpml_is_rejected_at_load(_backend: Backend) {
     assert!(err.contains("nan.mpml:1:"), "{err}");
 }
 
-/// Renders `text` (built against `dir`) on `backend`, setting the cancel flag from the progress
-/// callback once `after` tile passes have finished.
+/// Renders `scene` on `backend`, setting the cancel flag from the progress callback once
+/// `after` tile passes have finished (at once if `after` is 0).
 fn render_cancelled(
-    text: &str,
-    dir: &std::path::Path,
+    scene: &specula::scene::Scene,
     backend: Backend,
     after: usize,
 ) -> specula::integrator::RenderOutput {
     use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-    let path = dir.join("test-scene.toml");
-    let file = specula::scene::file::SceneFile::parse(text, &path).unwrap();
-    let scene = specula::scene::Scene::build(&file, dir, &path).unwrap();
-    let shapes = scene.shapes();
-    let accel = specula::accel::Accel::build(backend, &shapes).unwrap();
     let cancel = AtomicBool::new(after == 0);
     let finished = AtomicUsize::new(0);
     let progress = |_: u64| {
@@ -162,11 +156,7 @@ fn render_cancelled(
             cancel.store(true, Ordering::SeqCst);
         }
     };
-    let control = specula::integrator::RenderControl {
-        cancel: &cancel,
-        progress: &progress,
-    };
-    specula::with_traverse!(&accel, a => specula::integrator::render(&scene, a, &scene.settings, &control))
+    common::render_scene_with(scene, backend, &cancel, &progress)
 }
 
 /// A render cancelled part-way keeps exactly the tile passes it finished: every pixel has 0, 8
@@ -186,17 +176,18 @@ fn cancelled_render_keeps_finished_passes(backend: Backend) {
         "[[material]]\nname = \"grey\"\nkd = [0.5, 0.5, 0.5]\n\
          [[sphere]]\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"grey\"\n",
     );
-    let (full, _) = common::render_toml(&text, &dir, backend);
+    let scene = common::build_toml(&text, &dir);
+    let full = common::render_scene(&scene, backend);
     assert!(full.complete && full.film.count.iter().all(|&n| n == 16));
 
-    let none = render_cancelled(&text, &dir, backend, 0);
+    let none = render_cancelled(&scene, backend, 0);
     assert!(!none.complete);
     assert_eq!(none.samples_done, 0);
     assert!(none.film.count.iter().all(|&n| n == 0));
     assert!(none.film.sum.iter().all(|&s| s == glam::Vec3::ZERO));
 
     // 9 tiles a pass: cancelled after 12 tile passes, in the second pass.
-    let part = render_cancelled(&text, &dir, backend, 12);
+    let part = render_cancelled(&scene, backend, 12);
     assert!(!part.complete);
     let counts = &part.film.count;
     assert!(

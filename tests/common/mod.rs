@@ -119,11 +119,16 @@ pub fn render_toml(
     base: &std::path::Path,
     backend: specula::accel::Backend,
 ) -> (specula::integrator::RenderOutput, specula::scene::Scene) {
-    let path = base.join("test-scene.toml");
-    let file = specula::scene::file::SceneFile::parse(text, &path).unwrap();
-    let scene = specula::scene::Scene::build(&file, base, &path).unwrap();
+    let scene = build_toml(text, base);
     let out = render_scene(&scene, backend);
     (out, scene)
+}
+
+/// Builds a scene from TOML text (relative paths resolve against `base`).
+pub fn build_toml(text: &str, base: &std::path::Path) -> specula::scene::Scene {
+    let path = base.join("test-scene.toml");
+    let file = specula::scene::file::SceneFile::parse(text, &path).unwrap();
+    specula::scene::Scene::build(&file, base, &path).unwrap()
 }
 
 /// Renders a built scene with its own settings on `backend`.
@@ -131,14 +136,20 @@ pub fn render_scene(
     scene: &specula::scene::Scene,
     backend: specula::accel::Backend,
 ) -> specula::integrator::RenderOutput {
+    let cancel = std::sync::atomic::AtomicBool::new(false);
+    render_scene_with(scene, backend, &cancel, &|_| {})
+}
+
+/// [`render_scene`] with the given cancel flag and progress callback.
+pub fn render_scene_with(
+    scene: &specula::scene::Scene,
+    backend: specula::accel::Backend,
+    cancel: &std::sync::atomic::AtomicBool,
+    progress: &(dyn Fn(u64) + Sync),
+) -> specula::integrator::RenderOutput {
     let shapes = scene.shapes();
     let accel = specula::accel::Accel::build(backend, &shapes).unwrap();
-    let cancel = std::sync::atomic::AtomicBool::new(false);
-    let progress = |_: u64| {};
-    let control = specula::integrator::RenderControl {
-        cancel: &cancel,
-        progress: &progress,
-    };
+    let control = specula::integrator::RenderControl { cancel, progress };
     specula::with_traverse!(&accel, a => specula::integrator::render(scene, a, &scene.settings, &control))
 }
 
