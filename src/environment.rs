@@ -473,6 +473,20 @@ pub struct EnvMap {
     sampler: Sampler,
 }
 
+/// 2²³: a whole number 0 ≤ v < 2²³ plus this is exact, with v in the low bits of its mantissa.
+const WHOLE_BIAS: f32 = 8_388_608.0;
+
+/// Whole numbers 0 ≤ v < [`WHOLE_BIAS`] (texel columns and rows), lane by lane, as integers:
+/// the bits of v + 2²³ minus those of 2²³. Exact, and a few instructions for the four lanes
+/// where `as`, with its saturation and NaN rules, costs several a lane on baseline x86-64.
+#[inline]
+fn whole_to_i32(v: Vec4) -> [i32; 4] {
+    let bias = WHOLE_BIAS.to_bits() as i32;
+    (v + Vec4::splat(WHOLE_BIAS))
+        .to_array()
+        .map(|f| f.to_bits() as i32 - bias)
+}
+
 /// The four texels (columns x0, x1, rows y0, y1) and weights of one bilinear lookup, and the
 /// factor on its result (1 for [`EnvImage::bilinear`]; in a lat-long block the intensity, or 0
 /// for an invalid direction).
@@ -485,6 +499,48 @@ struct Taps {
     tx: f32,
     ty: f32,
     scale: f32,
+}
+
+/// The [`Taps`] of a block of [`LOOKUP_BLOCK`] lookups, field by field (so that they are
+/// written four lanes at a time).
+struct TapBlock {
+    x0: [i32; LOOKUP_BLOCK],
+    x1: [i32; LOOKUP_BLOCK],
+    y0: [i32; LOOKUP_BLOCK],
+    y1: [i32; LOOKUP_BLOCK],
+    tx: [f32; LOOKUP_BLOCK],
+    ty: [f32; LOOKUP_BLOCK],
+    scale: [f32; LOOKUP_BLOCK],
+}
+
+impl Default for TapBlock {
+    fn default() -> Self {
+        TapBlock {
+            x0: [0; LOOKUP_BLOCK],
+            x1: [0; LOOKUP_BLOCK],
+            y0: [0; LOOKUP_BLOCK],
+            y1: [0; LOOKUP_BLOCK],
+            tx: [0.0; LOOKUP_BLOCK],
+            ty: [0.0; LOOKUP_BLOCK],
+            scale: [0.0; LOOKUP_BLOCK],
+        }
+    }
+}
+
+impl TapBlock {
+    /// Lookup `j`'s taps.
+    #[inline]
+    fn get(&self, j: usize) -> Taps {
+        Taps {
+            x0: self.x0[j],
+            x1: self.x1[j],
+            y0: self.y0[j],
+            y1: self.y1[j],
+            tx: self.tx[j],
+            ty: self.ty[j],
+            scale: self.scale[j],
+        }
+    }
 }
 
 /// Importance sampling tables, in the map's own (unrotated) frame: a piecewise-constant
@@ -596,15 +652,15 @@ impl Environment {
                 (xs[i], ys[i], zs[i]) = (d.x, d.y, d.z);
             }
             // The bilinear taps of every lookup, four at a time.
-            let mut taps = [Taps::default(); LOOKUP_BLOCK];
+            let mut taps = TapBlock::default();
             for i in (0..dirs.len()).step_by(4) {
                 let x = Vec4::from_slice(&xs[i..i + 4]);
                 let y = Vec4::from_slice(&ys[i..i + 4]);
                 let z = Vec4::from_slice(&zs[i..i + 4]);
-                map.latlong_taps4(x, y, z, &mut taps[i..i + 4]);
+                map.latlong_taps4(x, y, z, &mut taps, i);
             }
-            for (tap, o) in taps.iter().zip(out.iter_mut()) {
-                *o = image.fetch(tap).into();
+            for (j, o) in out.iter_mut().enumerate() {
+                *o = image.fetch(&taps.get(j)).into();
             }
         }
     }
@@ -667,12 +723,13 @@ impl EnvMap {
     }
 
     /// The bilinear taps of the lat-long lookups of four world directions (x, y, z per
-    /// lane), into `taps`: the map's rotation, [`latlong::dir_to_uv4`], texel coordinates
-    /// p = uv · size − ½, then the four texels around p, wrapped in u and clamped in v, and
-    /// the weights, all lane-parallel. A zero or non-finite direction gets scale 0 (black)
-    /// and the taps of the image centre.
+    /// lane), into lookups `i..i + 4` of `taps`: the map's rotation, [`latlong::dir_to_uv4`],
+    /// texel coordinates p = uv · size − ½, then the four texels around p, wrapped in u and
+    /// clamped in v (whole numbers in [0, size), made integers by [`whole_to_i32`] where the
+    /// image is below 2²³ texels a side), and the weights, all lane-parallel. A zero or
+    /// non-finite direction gets scale 0 (black) and the taps of the image centre.
     #[inline]
-    fn latlong_taps4(&self, x: Vec4, y: Vec4, z: Vec4, taps: &mut [Taps]) {
+    fn latlong_taps4(&self, x: Vec4, y: Vec4, z: Vec4, taps: &mut TapBlock, i: usize) {
         let zero = Vec4::ZERO;
         let finite = x.is_finite_mask() & y.is_finite_mask() & z.is_finite_mask();
         let null = x.cmpeq(zero) & y.cmpeq(zero) & z.cmpeq(zero);
@@ -693,20 +750,25 @@ impl EnvMap {
         let top = h - Vec4::ONE;
         let (y0, y1) = (fy.max(zero).min(top), (fy + Vec4::ONE).max(zero).min(top));
         let scale = Vec4::select(valid, Vec4::splat(self.intensity), zero);
-        let (x0, x1) = (x0.as_ivec4().to_array(), x1.as_ivec4().to_array());
-        let (y0, y1) = (y0.as_ivec4().to_array(), y1.as_ivec4().to_array());
-        let (tx, ty, scale) = (tx.to_array(), ty.to_array(), scale.to_array());
-        for (l, tap) in taps.iter_mut().enumerate() {
-            *tap = Taps {
-                x0: x0[l],
-                x1: x1[l],
-                y0: y0[l],
-                y1: y1[l],
-                tx: tx[l],
-                ty: ty[l],
-                scale: scale[l],
-            };
-        }
+        let ((x0, x1), (y0, y1)) = if size.max_element() < WHOLE_BIAS {
+            (
+                (whole_to_i32(x0), whole_to_i32(x1)),
+                (whole_to_i32(y0), whole_to_i32(y1)),
+            )
+        } else {
+            (
+                (x0.as_ivec4().to_array(), x1.as_ivec4().to_array()),
+                (y0.as_ivec4().to_array(), y1.as_ivec4().to_array()),
+            )
+        };
+        let lanes = i..i + 4;
+        taps.x0[lanes.clone()].copy_from_slice(&x0);
+        taps.x1[lanes.clone()].copy_from_slice(&x1);
+        taps.y0[lanes.clone()].copy_from_slice(&y0);
+        taps.y1[lanes.clone()].copy_from_slice(&y1);
+        tx.write_to_slice(&mut taps.tx[lanes.clone()]);
+        ty.write_to_slice(&mut taps.ty[lanes.clone()]);
+        scale.write_to_slice(&mut taps.scale[lanes]);
     }
 
     /// World → map frame: rotate by −rotation about +Y.
@@ -1169,6 +1231,21 @@ mod tests {
 
     /// Lookups four at a time equal single lookups, invalid directions included, for every
     /// mapping.
+    /// The texel columns and rows of a block lookup go from f32 to integers through the bits of
+    /// v + 2²³: exact for every whole number below 2²³.
+    #[test]
+    fn whole_numbers_below_2_to_the_23_convert_exactly() {
+        let top = (1u32 << 23) - 1;
+        let mut rng = crate::rng::Rng::new(7, 1);
+        let mut values: Vec<u32> = vec![0, 1, 2, 3, 1023, 1024, 4095, top - 1, top];
+        values.extend((0..4000).map(|_| rng.next_u32() & top));
+        for v in values.chunks(4) {
+            let v: [u32; 4] = std::array::from_fn(|i| v.get(i).copied().unwrap_or(5));
+            let got = whole_to_i32(Vec4::from_array(v.map(|x| x as f32)));
+            assert_eq!(got, v.map(|x| x as i32));
+        }
+    }
+
     #[test]
     fn radiance_many_of_four_equals_radiance() {
         let image = ramp_image();
