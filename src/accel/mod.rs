@@ -9,7 +9,7 @@
 //! [`Traverse`] and dispatched once with [`with_traverse!`](crate::with_traverse), so the hot
 //! path has no `dyn` and no per-ray backend switch.
 
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 
 pub mod bvh;
 #[cfg(feature = "embree")]
@@ -68,14 +68,30 @@ pub fn coherent(rays: &[Ray]) -> bool {
     let Some(first) = rays.first() else {
         return false;
     };
+    if rays.len() < COHERENT_MIN_RAYS {
+        return false;
+    }
     let (d0, l0) = (first.dir, first.dir.length_squared());
     let cos2 = COHERENT_COS * COHERENT_COS;
-    rays.len() >= COHERENT_MIN_RAYS
-        && rays.iter().all(|r| {
-            // cos(d, d0) ≥ c without square roots: d·d0 > 0 and (d·d0)² ≥ c² |d|² |d0|².
-            let c = r.dir.dot(d0);
-            c > 0.0 && c * c >= cos2 * r.dir.length_squared() * l0
-        })
+    // cos(d, d0) ≥ c without square roots: d·d0 > 0 and (d·d0)² ≥ c² |d|² |d0|²; four rays at
+    // a time (their directions' coordinates in lanes), the rest one by one.
+    let quads = rays.chunks_exact(4);
+    let rest = quads.remainder();
+    let (x0, y0, z0) = (Vec4::splat(d0.x), Vec4::splat(d0.y), Vec4::splat(d0.z));
+    for q in quads {
+        let lanes = |f: fn(&Ray) -> f32| Vec4::new(f(&q[0]), f(&q[1]), f(&q[2]), f(&q[3]));
+        let (x, y, z) = (lanes(|r| r.dir.x), lanes(|r| r.dir.y), lanes(|r| r.dir.z));
+        // The sums in the order of `Vec3::dot`, as in the one-by-one test.
+        let c = x * x0 + y * y0 + z * z0;
+        let l = x * x + y * y + z * z;
+        if !(c.cmpgt(Vec4::ZERO) & (c * c).cmpge(cos2 * l * l0)).all() {
+            return false;
+        }
+    }
+    rest.iter().all(|r| {
+        let c = r.dir.dot(d0);
+        c > 0.0 && c * c >= cos2 * r.dir.length_squared() * l0
+    })
 }
 
 /// The closest intersection found by a backend.
@@ -233,5 +249,29 @@ mod tests {
         assert!(!coherent(&rays(&[z; COHERENT_MIN_RAYS - 1])));
         assert!(coherent(&rays(&[z; COHERENT_MIN_RAYS])));
         assert!(!coherent(&[]));
+    }
+
+    /// The test runs four rays at a time and the rest one by one: one ray outside the cone
+    /// makes any set incoherent, wherever it sits (in a quad or in the remainder), and any
+    /// set within the cone is coherent, whatever its length.
+    #[test]
+    fn one_ray_outside_the_cone_anywhere_breaks_coherence() {
+        let c = COHERENT_COS;
+        let s = (1.0 - c * c).sqrt();
+        let inside = Vec3::new(0.0, s * 0.99, (1.0 - (s * 0.99).powi(2)).sqrt());
+        let outside = Vec3::new(-s * 1.01, 0.0, (1.0 - (s * 1.01).powi(2)).sqrt()) * 7.0;
+        for n in COHERENT_MIN_RAYS..=17 {
+            let mut dirs: Vec<Vec3> = (0..n)
+                .map(|i| if i % 3 == 1 { inside * 0.25 } else { Vec3::Z })
+                .collect();
+            assert!(coherent(&rays(&dirs)), "{n} rays in the cone");
+            for k in 1..n {
+                let kept = std::mem::replace(&mut dirs[k], outside);
+                assert!(!coherent(&rays(&dirs)), "{n} rays, ray {k} outside");
+                dirs[k] = -Vec3::Z;
+                assert!(!coherent(&rays(&dirs)), "{n} rays, ray {k} opposite");
+                dirs[k] = kept;
+            }
+        }
     }
 }
