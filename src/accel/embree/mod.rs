@@ -111,7 +111,7 @@ impl EmbreeAccel {
 
     /// Like [`Traverse::intersect_many`] with a chosen packet width (for measurements).
     pub fn intersect_many_with(&self, packet: PacketSize, rays: &[Ray], hits: &mut [Option<Hit>]) {
-        query::intersect_packets(&self.scene, packet, rays, hits, &self.sphere);
+        query::intersect_chunks(&self.scene, packet, rays, hits, &self.sphere, |_| true);
     }
 
     /// The packet width `intersect_many` uses, if any.
@@ -138,16 +138,14 @@ impl Traverse for EmbreeAccel {
             }
             return;
         };
-        let n = packet as usize;
-        for (rays, hits) in rays.chunks(n).zip(hits.chunks_mut(n)) {
-            if super::coherent(rays) {
-                self.intersect_many_with(packet, rays, hits);
-            } else {
-                for (ray, hit) in rays.iter().zip(hits.iter_mut()) {
-                    *hit = self.intersect(ray);
-                }
-            }
-        }
+        query::intersect_chunks(
+            &self.scene,
+            packet,
+            rays,
+            hits,
+            &self.sphere,
+            super::coherent,
+        );
     }
 
     fn name(&self) -> &'static str {

@@ -141,6 +141,136 @@ pub(super) fn occluded1(scene: &Scene, ray: &Ray) -> bool {
     ray.tfar == f32::NEG_INFINITY
 }
 
+/// A `valid` mask as Embree wants it: -1 for active lanes, aligned to the packet width in
+/// bytes (64 covers all widths).
+#[repr(C, align(64))]
+struct Valid<const N: usize>([i32; N]);
+
+/// A ray packet of one of Embree's widths, kept across the packets of a call: the fields that
+/// are the same for every ray (mask, time, flags, id) are set once, and each packet writes only
+/// its rays and the hit ids Embree expects on input.
+trait Packet {
+    /// The width.
+    const N: usize;
+    fn new() -> Self;
+    /// Traces `rays` (at most `N`, as many as `hits`) as one packet into `hits`.
+    fn trace(&mut self, scene: &Scene, rays: &[Ray], hits: &mut [Option<Hit>], sphere: &[bool]);
+}
+
+/// Four rays' origin and direction x, and their direction y, z, tnear and tfar, each as four
+/// lanes (a 4×4 transpose of each half of the rays).
+#[inline(always)]
+fn transpose4(q: &[Ray]) -> ([glam::Vec4; 4], [glam::Vec4; 4]) {
+    let lo = |r: &Ray| glam::Vec4::new(r.origin.x, r.origin.y, r.origin.z, r.dir.x);
+    let hi = |r: &Ray| glam::Vec4::new(r.dir.y, r.dir.z, r.tnear, r.tfar);
+    let cols = |f: fn(&Ray) -> glam::Vec4| {
+        let m = glam::Mat4::from_cols(f(&q[0]), f(&q[1]), f(&q[2]), f(&q[3])).transpose();
+        [m.x_axis, m.y_axis, m.z_axis, m.w_axis]
+    };
+    (cols(lo), cols(hi))
+}
+
+/// Defines the [`Packet`] `$name` of width `$n` over Embree's `$rayhit` and `$intersect`.
+macro_rules! packet_type {
+    ($name:ident, $n:literal, $rayhit:ident, $intersect:ident) => {
+        struct $name {
+            valid: Valid<$n>,
+            p: sys::$rayhit,
+        }
+
+        impl Packet for $name {
+            const N: usize = $n;
+
+            fn new() -> Self {
+                // Inactive lanes are ignored by Embree (zeroed at first, they hold an empty
+                // interval; later, rays of an earlier packet).
+                let mut p = sys::$rayhit::default();
+                p.ray.mask = [u32::MAX; $n];
+                p.ray.id = std::array::from_fn(|i| i as u32);
+                $name {
+                    valid: Valid([0; $n]),
+                    p,
+                }
+            }
+
+            #[inline]
+            fn trace(
+                &mut self,
+                scene: &Scene,
+                rays: &[Ray],
+                hits: &mut [Option<Hit>],
+                sphere: &[bool],
+            ) {
+                let len = rays.len();
+                assert!(len <= $n && len == hits.len());
+                let (r, h) = (&mut self.p.ray, &mut self.p.hit);
+                // The rays four at a time, the rest one by one.
+                let quads = len / 4 * 4;
+                for (g, q) in rays[..quads].chunks_exact(4).enumerate() {
+                    let lanes = 4 * g..4 * g + 4;
+                    let ([ox, oy, oz, dx], [dy, dz, near, far]) = transpose4(q);
+                    for (v, field) in [
+                        (ox, &mut r.org_x),
+                        (oy, &mut r.org_y),
+                        (oz, &mut r.org_z),
+                        (dx, &mut r.dir_x),
+                        (dy, &mut r.dir_y),
+                        (dz, &mut r.dir_z),
+                        (near, &mut r.tnear),
+                        (far, &mut r.tfar),
+                    ] {
+                        v.write_to_slice(&mut field[lanes.clone()]);
+                    }
+                }
+                for (i, ray) in rays.iter().enumerate().skip(quads) {
+                    (r.org_x[i], r.org_y[i], r.org_z[i]) =
+                        (ray.origin.x, ray.origin.y, ray.origin.z);
+                    (r.dir_x[i], r.dir_y[i], r.dir_z[i]) = (ray.dir.x, ray.dir.y, ray.dir.z);
+                    (r.tnear[i], r.tfar[i]) = (ray.tnear, ray.tfar);
+                }
+                // Embree reads only the IDs of the hit on input (as the C API's initialisation
+                // does).
+                h.geomID[..len].fill(INVALID);
+                h.primID[..len].fill(INVALID);
+                for level in h.instID.iter_mut() {
+                    level[..len].fill(INVALID);
+                }
+                self.valid.0 = std::array::from_fn(|i| if i < len { -1 } else { 0 });
+                #[cfg(not(embree4))]
+                // SAFETY: `scene` is committed and borrowed for the call; the valid mask is
+                // aligned as required and marks exactly the lanes initialised for this packet;
+                // context and packet live across the call.
+                unsafe {
+                    sys::$intersect(
+                        self.valid.0.as_ptr(),
+                        scene.raw(),
+                        &mut context(true),
+                        &mut self.p,
+                    );
+                }
+                #[cfg(embree4)]
+                // SAFETY: as for Embree 3, with Embree 4's argument order.
+                unsafe {
+                    sys::$intersect(
+                        self.valid.0.as_ptr(),
+                        scene.raw(),
+                        &mut self.p,
+                        &mut intersect_args(true),
+                    );
+                }
+                let (r, h) = (&self.p.ray, &self.p.hit);
+                for (i, out) in hits.iter_mut().enumerate() {
+                    *out = hit(r.tfar[i], h.geomID[i], h.primID[i], h.u[i], h.v[i], sphere);
+                }
+            }
+        }
+    };
+}
+
+packet_type!(Packet4, 4, RTCRayHit4, rtcIntersect4);
+packet_type!(Packet8, 8, RTCRayHit8, rtcIntersect8);
+packet_type!(Packet16, 16, RTCRayHit16, rtcIntersect16);
+
 /// Ray packet widths Embree offers (`rtcIntersect4/8/16`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PacketSize {
@@ -149,84 +279,41 @@ pub enum PacketSize {
     X16 = 16,
 }
 
-/// A `valid` mask as Embree wants it: -1 for active lanes, aligned to the packet width in
-/// bytes (64 covers all widths).
-#[repr(C, align(64))]
-struct Valid<const N: usize>([i32; N]);
-
-/// Defines `$name(scene, rays, hits, sphere)` tracing up to `$n` rays as one packet.
-macro_rules! packet_fn {
-    ($name:ident, $n:literal, $rayhit:ident, $intersect:ident) => {
-        fn $name(scene: &Scene, rays: &[Ray], hits: &mut [Option<Hit>], sphere: &[bool]) {
-            assert!(rays.len() <= $n && rays.len() == hits.len());
-            let mut valid = Valid([0i32; $n]);
-            // Inactive lanes are ignored by Embree; zeroed they also hold an empty interval.
-            let mut p = sys::$rayhit::default();
-            for (i, ray) in rays.iter().enumerate() {
-                valid.0[i] = -1;
-                let (r, h) = (&mut p.ray, &mut p.hit);
-                (r.org_x[i], r.org_y[i], r.org_z[i]) = (ray.origin.x, ray.origin.y, ray.origin.z);
-                (r.dir_x[i], r.dir_y[i], r.dir_z[i]) = (ray.dir.x, ray.dir.y, ray.dir.z);
-                (r.tnear[i], r.tfar[i], r.time[i]) = (ray.tnear, ray.tfar, 0.0);
-                (r.mask[i], r.id[i], r.flags[i]) = (u32::MAX, i as u32, 0);
-                (h.geomID[i], h.primID[i]) = (INVALID, INVALID);
-                for level in h.instID.iter_mut() {
-                    level[i] = INVALID;
-                }
-            }
-            #[cfg(not(embree4))]
-            // SAFETY: `scene` is committed and borrowed for the call; the valid mask is aligned
-            // as required and marks exactly the initialised lanes; context and packet live
-            // across the call.
-            unsafe {
-                sys::$intersect(valid.0.as_ptr(), scene.raw(), &mut context(true), &mut p);
-            }
-            #[cfg(embree4)]
-            // SAFETY: as for Embree 3, with Embree 4's argument order.
-            unsafe {
-                sys::$intersect(
-                    valid.0.as_ptr(),
-                    scene.raw(),
-                    &mut p,
-                    &mut intersect_args(true),
-                );
-            }
-            for (i, out) in hits.iter_mut().enumerate() {
-                let h = &p.hit;
-                *out = hit(
-                    p.ray.tfar[i],
-                    h.geomID[i],
-                    h.primID[i],
-                    h.u[i],
-                    h.v[i],
-                    sphere,
-                );
-            }
-        }
-    };
-}
-
-packet_fn!(intersect4, 4, RTCRayHit4, rtcIntersect4);
-packet_fn!(intersect8, 8, RTCRayHit8, rtcIntersect8);
-packet_fn!(intersect16, 16, RTCRayHit16, rtcIntersect16);
-
-/// Closest hits of `rays` traced in packets of `size` (the last one partly filled).
-pub(super) fn intersect_packets(
+/// Closest hits of `rays` in chunks of `size` (the last one partly filled): a chunk for which
+/// `as_packet` says so is traced as one packet, the others one ray at a time.
+pub(super) fn intersect_chunks(
     scene: &Scene,
     size: PacketSize,
     rays: &[Ray],
     hits: &mut [Option<Hit>],
     sphere: &[bool],
+    as_packet: impl Fn(&[Ray]) -> bool,
 ) {
-    let n = size as usize;
     let len = rays.len().min(hits.len());
     let (rays, hits) = (&rays[..len], &mut hits[..len]);
-    let trace = match size {
-        PacketSize::X4 => intersect4,
-        PacketSize::X8 => intersect8,
-        PacketSize::X16 => intersect16,
-    };
-    for (rays, hits) in rays.chunks(n).zip(hits.chunks_mut(n)) {
-        trace(scene, rays, hits, sphere);
+    match size {
+        PacketSize::X4 => chunks::<Packet4>(scene, rays, hits, sphere, as_packet),
+        PacketSize::X8 => chunks::<Packet8>(scene, rays, hits, sphere, as_packet),
+        PacketSize::X16 => chunks::<Packet16>(scene, rays, hits, sphere, as_packet),
+    }
+}
+
+/// [`intersect_chunks`] with packets of type `P`, one packet buffer for the whole call.
+fn chunks<P: Packet>(
+    scene: &Scene,
+    rays: &[Ray],
+    hits: &mut [Option<Hit>],
+    sphere: &[bool],
+    as_packet: impl Fn(&[Ray]) -> bool,
+) {
+    let mut packet = P::new();
+    for (rays, hits) in rays.chunks(P::N).zip(hits.chunks_mut(P::N)) {
+        if as_packet(rays) {
+            packet.trace(scene, rays, hits, sphere);
+        } else {
+            for (ray, hit) in rays.iter().zip(hits.iter_mut()) {
+                *hit = intersect1(scene, ray, sphere);
+            }
+        }
     }
 }
