@@ -628,65 +628,63 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         if depth >= self.max_depth || (!self.roulette && depth >= self.split) {
             return total;
         }
-        let event = match material.surface {
-            Surface::Diffuse => self.diffuse(ray, &sh, material.kd, depth, stack),
+        let at = Arrival { depth, stack, beta };
+        let direct = match material.surface {
+            Surface::Diffuse => self.diffuse(ray, &sh, material.kd, at),
             Surface::Mirror => {
                 let dir = reflect_off(-ray.dir, &sh);
                 let ks = self.albedo(material.ks);
-                self.continue_with(ks, &sh, dir, depth, stack)
+                self.continue_with(ks, &sh, dir, at);
+                Vec4::ZERO
             }
-            Surface::Metal => self.metal(ray, &sh, depth, stack),
+            Surface::Metal => {
+                self.metal(ray, &sh, at);
+                Vec4::ZERO
+            }
             Surface::Dielectric | Surface::AbsorbingDielectric => {
-                self.dielectric(ray, &sh, depth, stack, beta)
+                self.dielectric(ray, &sh, at);
+                Vec4::ZERO
             }
         };
-        total += beta * event.radiance;
-        if let Some(next) = event.next {
-            let weight = beta * next.weight;
-            if weight != Vec4::ZERO {
-                let seg = Segment {
-                    path: self.path,
-                    depth: depth + 1,
-                    stack: next.stack,
-                    weight,
-                };
-                self.push(next.kind, seg, next.ray);
-            }
-        }
+        total += beta * direct;
         total
+    }
+
+    /// Queues the path's continuation `ray` (of `kind`, in the media `stack`) with throughput
+    /// `at.beta × weight` (`weight`: the event's weight over its probability); nothing if that
+    /// is zero.
+    #[inline]
+    fn follow(&mut self, at: Arrival, kind: RayKind, ray: Ray, weight: Vec4, stack: MediaStack) {
+        let weight = at.beta * weight;
+        if weight != Vec4::ZERO {
+            let seg = Segment {
+                path: self.path,
+                depth: at.depth + 1,
+                stack,
+                weight,
+            };
+            self.push(kind, seg, ray);
+        }
     }
 
     /// Follows a single direction with reflectance `albedo`: weighted by it before the split
     /// depth, by roulette with p = max(albedo) after.
-    fn continue_with(
-        &mut self,
-        albedo: Vec4,
-        sh: &SurfaceHit,
-        dir: Vec3,
-        depth: u32,
-        stack: MediaStack,
-    ) -> Event {
+    fn continue_with(&mut self, albedo: Vec4, sh: &SurfaceHit, dir: Vec3, at: Arrival) {
         let mut w = albedo * self.active;
-        if depth >= self.split {
+        if at.depth >= self.split {
             let p = w.max_element().min(1.0);
             if p <= 0.0 || self.rng().uniform() >= p {
-                return Event::STOP;
+                return;
             }
             w /= p;
         }
         let ray = spawn(sh.p, sh.ng, dir, self.offset_floor);
-        Event::follow(ray, w, stack, RayKind::Reflection)
+        self.follow(at, RayKind::Reflection, ray, w, at.stack);
     }
 
-    /// Lambertian reflection: the sun (with a shadow ray) and one cosine-weighted bounce.
-    fn diffuse(
-        &mut self,
-        ray: &Ray,
-        sh: &SurfaceHit,
-        kd: Vec3,
-        depth: u32,
-        stack: MediaStack,
-    ) -> Event {
+    /// Lambertian reflection: the sun (with a shadow ray), returned as the radiance the vertex
+    /// adds, and one cosine-weighted bounce.
+    fn diffuse(&mut self, ray: &Ray, sh: &SurfaceHit, kd: Vec3, at: Arrival) -> Vec4 {
         // Shade on the side the ray arrives from.
         let n = if sh.ns.dot(ray.dir) < 0.0 {
             sh.ns
@@ -716,15 +714,14 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
             // mirror it across the geometric tangent plane.
             dir = (dir - 2.0 * dir.dot(ng) * ng).normalize();
         }
-        let mut event = self.continue_with(albedo, sh, dir, depth, stack);
-        event.radiance += direct;
-        event
+        self.continue_with(albedo, sh, dir, at);
+        direct
     }
 
     /// A metal: Fresnel reflectance of the complex index R(λ), reflection only.
-    fn metal(&mut self, ray: &Ray, sh: &SurfaceHit, depth: u32, stack: MediaStack) -> Event {
+    fn metal(&mut self, ray: &Ray, sh: &SurfaceHit, at: Arrival) {
         let material = &self.scene.materials[sh.material as usize];
-        let (from, inside) = (stack.current(), material.inside);
+        let (from, inside) = (at.stack.current(), material.inside);
         let (ni, ki) = {
             let m = self.media.get(from);
             (m.n, m.k)
@@ -746,30 +743,24 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         };
         let dir = reflect_off(-ray.dir, sh);
         let mut w = r * self.albedo(material.ks) * self.active;
-        if depth >= self.split {
+        if at.depth >= self.split {
             // Roulette: continue with p = mean(R), weight R/p.
             let p = self.mean_active(w).min(1.0);
             if p <= 0.0 || self.rng().uniform() >= p {
-                return Event::STOP;
+                return;
             }
             w /= p;
         }
         let ray = spawn(sh.p, sh.ng, dir, self.offset_floor);
-        Event::follow(ray, w, stack, RayKind::Reflection)
+        self.follow(at, RayKind::Reflection, ray, w, at.stack);
     }
 
     /// A dielectric interface: Fresnel reflection and refraction between the media on its
     /// two sides, radiance scaled by (n_i/n_t)² on refraction.
-    /// `beta` is the throughput from the camera to this vertex: split branches are queued
-    /// with it (times their own weights).
-    fn dielectric(
-        &mut self,
-        ray: &Ray,
-        sh: &SurfaceHit,
-        depth: u32,
-        stack: MediaStack,
-        beta: Vec4,
-    ) -> Event {
+    /// Split branches are queued with the throughput from the camera to this vertex times their
+    /// own weights.
+    fn dielectric(&mut self, ray: &Ray, sh: &SurfaceHit, at: Arrival) {
+        let Arrival { depth, stack, beta } = at;
         let material = &self.scene.materials[sh.material as usize];
         let entering = ray.dir.dot(sh.ng) < 0.0;
         let from = stack.current();
@@ -822,7 +813,8 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         } * self.active;
         let t = (Vec4::ONE - r) * self.active;
         let scale = optics::radiance_scale_on_transmission_lanes(ni_lanes, nt_lanes);
-        let reflected = spawn(sh.p, sh.ng, reflected_dir, self.offset_floor);
+        let floor = self.offset_floor;
+        let spawn_along = |dir| spawn(sh.p, sh.ng, dir, floor);
         if depth < self.split {
             // Splitting: L = R·L_r + (n_i/n_t)²·T·L_t, both branches traced.
             let path = self.path;
@@ -834,63 +826,41 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
             };
             if r.max_element() > 0.0 {
                 let seg = branch(stack, beta * r);
-                self.push(RayKind::Reflection, seg, reflected);
+                self.push(RayKind::Reflection, seg, spawn_along(reflected_dir));
             }
             if let Some(dir) = refracted {
                 if t.max_element() > 0.0 {
-                    let tr = spawn(sh.p, sh.ng, dir, self.offset_floor);
                     let seg = branch(next_stack, beta * t * scale);
-                    self.push(RayKind::Refraction, seg, tr);
+                    self.push(RayKind::Refraction, seg, spawn_along(dir));
                 }
             }
-            return Event::STOP;
+            return;
         }
         // Russian roulette: reflect with probability p = R (mean over the lanes), else refract.
         let p = self.mean_active(r).clamp(0.0, 1.0);
         if self.rng().uniform() < p {
-            Event::follow(reflected, r / p, stack, RayKind::Reflection)
-        } else {
-            let Some(dir) = refracted else {
-                return Event::STOP;
-            };
-            let tr = spawn(sh.p, sh.ng, dir, self.offset_floor);
-            Event::follow(tr, t * scale / (1.0 - p), next_stack, RayKind::Refraction)
-        }
-    }
-}
-
-/// What a surface interaction gives: radiance it adds at this vertex (direct light), and the
-/// one ray the path continues along, if any (a split queues its branches itself).
-struct Event {
-    radiance: Vec4,
-    next: Option<Continuation>,
-}
-
-struct Continuation {
-    ray: Ray,
-    /// Throughput factor of the continuation (event weight over its probability).
-    weight: Vec4,
-    stack: MediaStack,
-    kind: RayKind,
-}
-
-impl Event {
-    const STOP: Event = Event {
-        radiance: Vec4::ZERO,
-        next: None,
-    };
-
-    fn follow(ray: Ray, weight: Vec4, stack: MediaStack, kind: RayKind) -> Event {
-        Event {
-            radiance: Vec4::ZERO,
-            next: Some(Continuation {
+            let ray = spawn_along(reflected_dir);
+            self.follow(at, RayKind::Reflection, ray, r / p, stack);
+        } else if let Some(dir) = refracted {
+            let ray = spawn_along(dir);
+            self.follow(
+                at,
+                RayKind::Refraction,
                 ray,
-                weight,
-                stack,
-                kind,
-            }),
+                t * scale / (1.0 - p),
+                next_stack,
+            );
         }
     }
+}
+
+/// A path arriving at a vertex: its bounces so far, the media it travels in, and its
+/// throughput from the camera (with the absorption of the segment just travelled).
+#[derive(Debug, Clone, Copy)]
+struct Arrival {
+    depth: u32,
+    stack: MediaStack,
+    beta: Vec4,
 }
 
 #[cfg(test)]
