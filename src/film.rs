@@ -22,7 +22,8 @@ pub struct Film {
     /// Per pixel: running mean and sum of squared deviations of the samples' luminance
     /// (Welford's algorithm).
     pub luminance: Vec<Welford>,
-    /// Per pixel: the same statistics per R, G, B channel (for the variance image).
+    /// Per pixel: the same statistics per R, G, B channel (for the variance image); empty if
+    /// the film was made without them.
     pub channels: Vec<Welford3>,
 }
 
@@ -132,25 +133,26 @@ impl ShiftedSums<glam::Vec4> {
     /// and of the three channels. (The render loop's per-pass runs are a few samples long, so
     /// f32 sums of their shifted values lose nothing that matters to a variance.)
     pub fn stats_rgb_luminance(&self) -> (Welford, Welford3) {
-        let wide = |v: glam::Vec4| (v.w as f64, v.truncate().as_dvec3());
-        let ((shift_l, shift_c), (sum_l, sum_c), (sq_l, sq_c)) =
-            (wide(self.shift), wide(self.sum), wide(self.sum_sq));
-        (
-            ShiftedSums {
-                n: self.n,
-                shift: shift_l,
-                sum: sum_l,
-                sum_sq: sq_l,
-            }
-            .stats(),
-            ShiftedSums {
-                n: self.n,
-                shift: shift_c,
-                sum: sum_c,
-                sum_sq: sq_c,
-            }
-            .stats(),
-        )
+        let wide = |v: glam::Vec4| v.truncate().as_dvec3();
+        let channels = ShiftedSums {
+            n: self.n,
+            shift: wide(self.shift),
+            sum: wide(self.sum),
+            sum_sq: wide(self.sum_sq),
+        };
+        (self.stats_luminance(), channels.stats())
+    }
+
+    /// The first half of [`stats_rgb_luminance`](Self::stats_rgb_luminance): the luminance's
+    /// statistics alone.
+    pub fn stats_luminance(&self) -> Welford {
+        ShiftedSums {
+            n: self.n,
+            shift: self.shift.w as f64,
+            sum: self.sum.w as f64,
+            sum_sq: self.sum_sq.w as f64,
+        }
+        .stats()
     }
 }
 
@@ -198,10 +200,11 @@ impl ClampNegative for glam::DVec3 {
 }
 
 impl Film {
-    /// An empty film. Its buffers (≈ 96 bytes a pixel, 25 MiB at 512×512) are filled by the
-    /// current rayon pool's threads together: the first touch of fresh memory is a page fault
-    /// per 4 KiB, and on a VM those cost microseconds each.
-    pub fn new(width: u32, height: u32) -> Self {
+    /// An empty film, with the per-channel statistics of the variance image if `channels`.
+    /// Its buffers (≈ 40 bytes a pixel, 96 with the channels' statistics: 10 or 25 MiB at
+    /// 512×512) are filled by the current rayon pool's threads together: the first touch of
+    /// fresh memory is a page fault per 4 KiB, and on a VM those cost microseconds each.
+    pub fn new(width: u32, height: u32, channels: bool) -> Self {
         use rayon::iter::{repeat_n, ParallelIterator};
         let n = width as usize * height as usize;
         Film {
@@ -210,16 +213,19 @@ impl Film {
             sum: repeat_n(Vec3::ZERO, n).collect(),
             count: repeat_n(0, n).collect(),
             luminance: repeat_n(Welford::default(), n).collect(),
-            channels: repeat_n(Welford3::default(), n).collect(),
+            channels: repeat_n(Welford3::default(), if channels { n } else { 0 }).collect(),
         }
     }
 
-    /// Per pixel and channel, the variance of the pixel's value (s²/n): the variance image.
-    pub fn variance_image(&self) -> Vec<Vec3> {
-        self.channels
-            .iter()
-            .map(|w| w.variance_of_mean().as_vec3())
-            .collect()
+    /// Per pixel and channel, the variance of the pixel's value (s²/n): the variance image;
+    /// `None` for a film made without the channels' statistics.
+    pub fn variance_image(&self) -> Option<Vec<Vec3>> {
+        (self.channels.len() == self.luminance.len()).then(|| {
+            self.channels
+                .iter()
+                .map(|w| w.variance_of_mean().as_vec3())
+                .collect()
+        })
     }
 
     /// The image's mean variance: the mean over pixels of the variance of each pixel's value

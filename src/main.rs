@@ -277,6 +277,7 @@ fn render(args: RenderArgs) -> Result<()> {
         if let Some(v) = args.exposure {
             s.exposure = v;
         }
+        s.variance_image = args.variance.is_some();
     }
     scene.validate_settings()?;
     for w in &scene.warnings {
@@ -411,7 +412,9 @@ fn render(args: RenderArgs) -> Result<()> {
             path,
             settings.width,
             settings.height,
-            &out.film.variance_image(),
+            &out.film
+                .variance_image()
+                .context("the render kept no per-channel statistics")?,
             PngOptions::default(),
             &film::Metadata {
                 partial: partial.clone(),

@@ -215,9 +215,58 @@ fn cancelled_render_keeps_finished_passes(backend: Backend) {
     }
 }
 
+/// The per-channel statistics of the variance image are kept only when asked for, and keeping
+/// them changes nothing else: the same image, sample counts and luminance statistics bit for
+/// bit; without them the film has no variance image. On a grey sphere under a white sky every
+/// sample has R = G = B, so each channel's variance equals the luminance's (the sphere's rim,
+/// partly covered pixels, is where there is variance).
+fn variance_statistics_only_when_asked(backend: Backend) {
+    let dir = common::temp_dir(&format!("variance-{}", backend.name()));
+    let head = common::SceneHead {
+        width: 40,
+        height: 36,
+        spp: 16,
+        ..common::SceneHead::DEFAULT
+    };
+    let text = head.scene(
+        "[[material]]\nname = \"grey\"\nkd = [0.5, 0.5, 0.5]\n\
+         [[sphere]]\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"grey\"\n",
+    );
+    let mut scene = common::build_toml(&text, &dir);
+    scene.settings.mode = specula::scene::Mode::Rgb;
+    assert!(!scene.settings.variance_image, "off unless asked for");
+    let without = common::render_scene(&scene, backend);
+    scene.settings.variance_image = true;
+    let with = common::render_scene(&scene, backend);
+    assert!(without.film.variance_image().is_none());
+    assert!(without.film.channels.is_empty());
+    let bits = |v: &[glam::Vec3]| -> Vec<[u32; 3]> {
+        v.iter().map(|p| p.to_array().map(f32::to_bits)).collect()
+    };
+    assert_eq!(bits(&with.film.sum), bits(&without.film.sum));
+    assert_eq!(with.film.count, without.film.count);
+    assert_eq!(with.film.luminance, without.film.luminance);
+    let variance = with.film.variance_image().expect("kept when asked for");
+    assert_eq!(variance.len(), 40 * 36);
+    // Grey surfaces under a white background: R = G = B in every sample, so each channel's
+    // variance is the luminance's (up to f32 rounding of the weighted sum).
+    let mut noisy = 0;
+    for (v, l) in variance.iter().zip(&with.film.luminance) {
+        let lv = l.variance_of_mean() as f32;
+        assert!(
+            (v.max_element() - lv).abs() <= 1e-5 * lv.max(1e-6)
+                && (v.min_element() - lv).abs() <= 1e-5 * lv.max(1e-6),
+            "{v} against {lv}"
+        );
+        noisy += (lv > 0.0) as usize;
+    }
+    assert!(noisy > 20, "only {noisy} pixels with any variance");
+}
+
 on_each_backend!(
     same_image_for_any_thread_count,
     cancelled_render_keeps_finished_passes,
+    variance_statistics_only_when_asked,
     provoking_scene_has_no_non_finite_samples,
     nan_in_mpml_is_rejected_at_load
 );

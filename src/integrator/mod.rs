@@ -155,13 +155,18 @@ impl<'f> TileFilm<'f> {
         self.rays.add(&pass.rays);
         self.samples += pass.sum.len() as u64 * spp as u64;
         let w = self.sum[0].len();
+        let with_channels = !self.channels.is_empty();
         for (j, row) in self.sum.iter_mut().enumerate() {
             for (i, sum) in row.iter_mut().enumerate() {
                 let k = j * w + i;
                 *sum += pass.sum[k].truncate();
-                let (luminance, channels) = pass.stats[k].stats_rgb_luminance();
-                self.luminance[j][i].merge(&luminance);
-                self.channels[j][i].merge(&channels);
+                if with_channels {
+                    let (luminance, channels) = pass.stats[k].stats_rgb_luminance();
+                    self.luminance[j][i].merge(&luminance);
+                    self.channels[j][i].merge(&channels);
+                } else {
+                    self.luminance[j][i].merge(&pass.stats[k].stats_luminance());
+                }
                 self.count[j][i] = self.luminance[j][i].n;
             }
         }
@@ -223,7 +228,7 @@ pub fn render<T: Traverse>(
     let (w, h) = (settings.width, settings.height);
     // Every tile writes its rows of the film, so that every pass merges its samples in
     // parallel, in place (no serial step between passes, no assembly at the end).
-    let mut film = Film::new(w, h);
+    let mut film = Film::new(w, h, settings.variance_image);
     let mut tiles = TileFilm::split(&mut film);
     let rgb_media: Vec<MediumSample> = scene
         .media

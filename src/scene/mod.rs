@@ -191,6 +191,11 @@ pub struct RenderSettings {
     pub split: u32,
     pub roulette: bool,
     pub exposure: f32,
+    /// Keep each pixel's per-channel statistics for [`Film::variance_image`](crate::film::Film::variance_image)
+    /// (the film then holds 96 bytes a pixel instead of 40). The luminance statistics behind
+    /// the image's mean variance and the efficiency are always kept. Off in scene files; the
+    /// command line's `--variance` turns it on.
+    pub variance_image: bool,
 }
 
 /// A built scene, validated and ready to render.
@@ -427,6 +432,7 @@ impl Scene {
             split: file.render.split,
             roulette: file.render.roulette,
             exposure: f.exposure,
+            variance_image: false,
         };
         let c = &file.camera;
         let camera = match c.origin {
