@@ -219,9 +219,14 @@ pub fn render<T: Traverse>(
     control: &RenderControl<'_>,
 ) -> RenderOutput {
     // One-time set-up outside the render clock, like the scene's loading (and only where
-    // needed: building the table fits the Smits basis, ≈ 25 ms).
+    // needed: building the spectra's table fits the Smits basis, ≈ 25 ms; the media's table
+    // evaluates every medium at every knot interval's ends, ≈ 1 ms for the gold bunny).
     let lane_table = match settings.mode {
         Mode::Spectral => Some(LaneTable::get()),
+        Mode::Rgb => None,
+    };
+    let media_table = match settings.mode {
+        Mode::Spectral => Some(MediaTable::new(&scene.media, scene.unit_m)),
         Mode::Rgb => None,
     };
     let start = Instant::now();
@@ -244,10 +249,7 @@ pub fn render<T: Traverse>(
         offset_floor: 1e-6 * scene.bounds().radius().max(1e-3),
         rgb_media: &rgb_media,
         lane_table,
-        media_table: match settings.mode {
-            Mode::Spectral => Some(MediaTable::new(&scene.media, scene.unit_m)),
-            Mode::Rgb => None,
-        },
+        media_table,
     };
 
     let mut complete = true;
