@@ -102,7 +102,8 @@ struct TileResult {
 
 /// A tile's share of the film, accumulated over the passes: its rows of the film's buffers,
 /// written in place (no per-tile copy of the film: on this VM, faulting in fresh memory costs
-/// ≈ 2 µs a page, and a render's film statistics are ≈ 96 bytes a pixel).
+/// ≈ 2 µs a page, and a render's film is 40 bytes a pixel, 96 with a variance image's
+/// statistics).
 struct TileFilm<'f> {
     /// The tile's top-left pixel.
     x0: u32,
