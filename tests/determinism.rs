@@ -159,13 +159,9 @@ fn render_cancelled(
     common::render_scene_with(scene, backend, &cancel, &progress)
 }
 
-/// A render cancelled part-way keeps exactly the tile passes it finished: every pixel has 0, 8
-/// or 16 samples, the render's sample count is their sum, the pixels that got both passes equal
-/// the full render's bit for bit, those with none are black and those with one are not. A
-/// render cancelled before it starts renders nothing. (40×36 pixels: 3×3 tiles, the last row
-/// and column partial; 16 spp: two passes of 8.)
-fn cancelled_render_keeps_finished_passes(backend: Backend) {
-    let dir = common::temp_dir(&format!("cancel-{}", backend.name()));
+/// A grey diffuse sphere on the default white background, 40×36 pixels (3×3 tiles, the last row
+/// and column partial) at 16 spp (two passes of 8), built in temporary folder `name`.
+fn grey_sphere(name: &str) -> specula::scene::Scene {
     let head = common::SceneHead {
         width: 40,
         height: 36,
@@ -176,7 +172,16 @@ fn cancelled_render_keeps_finished_passes(backend: Backend) {
         "[[material]]\nname = \"grey\"\nkd = [0.5, 0.5, 0.5]\n\
          [[sphere]]\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"grey\"\n",
     );
-    let scene = common::build_toml(&text, &dir);
+    common::build_toml(&text, &common::temp_dir(name))
+}
+
+/// A render cancelled part-way keeps exactly the tile passes it finished: every pixel has 0, 8
+/// or 16 samples, the render's sample count is their sum, the pixels that got both passes equal
+/// the full render's bit for bit, those with none are black and those with one are not. A
+/// render cancelled before it starts renders nothing. (40×36 pixels: 3×3 tiles, the last row
+/// and column partial; 16 spp: two passes of 8.)
+fn cancelled_render_keeps_finished_passes(backend: Backend) {
+    let scene = grey_sphere(&format!("cancel-{}", backend.name()));
     let full = common::render_scene(&scene, backend);
     assert!(full.complete && full.film.count.iter().all(|&n| n == 16));
 
@@ -217,22 +222,11 @@ fn cancelled_render_keeps_finished_passes(backend: Backend) {
 
 /// The per-channel statistics of the variance image are kept only when asked for, and keeping
 /// them changes nothing else: the same image, sample counts and luminance statistics bit for
-/// bit; without them the film has no variance image. On a grey sphere under a white sky every
+/// bit; without them the film has no variance image. On a grey sphere before a white background every
 /// sample has R = G = B, so each channel's variance equals the luminance's (the sphere's rim,
 /// partly covered pixels, is where there is variance).
 fn variance_statistics_only_when_asked(backend: Backend) {
-    let dir = common::temp_dir(&format!("variance-{}", backend.name()));
-    let head = common::SceneHead {
-        width: 40,
-        height: 36,
-        spp: 16,
-        ..common::SceneHead::DEFAULT
-    };
-    let text = head.scene(
-        "[[material]]\nname = \"grey\"\nkd = [0.5, 0.5, 0.5]\n\
-         [[sphere]]\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"grey\"\n",
-    );
-    let mut scene = common::build_toml(&text, &dir);
+    let mut scene = grey_sphere(&format!("variance-{}", backend.name()));
     scene.settings.mode = specula::scene::Mode::Rgb;
     assert!(!scene.settings.variance_image, "off unless asked for");
     let without = common::render_scene(&scene, backend);
