@@ -1229,8 +1229,6 @@ mod tests {
         .unwrap()
     }
 
-    /// Lookups four at a time equal single lookups, invalid directions included, for every
-    /// mapping.
     /// The texel columns and rows of a block lookup go from f32 to integers through the bits of
     /// v + 2²³: exact for every whole number below 2²³.
     #[test]
@@ -1246,6 +1244,8 @@ mod tests {
         }
     }
 
+    /// Lookups four at a time equal single lookups, invalid directions included, for every
+    /// mapping.
     #[test]
     fn radiance_many_of_four_equals_radiance() {
         let image = ramp_image();
