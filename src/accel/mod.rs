@@ -73,25 +73,23 @@ pub fn coherent(rays: &[Ray]) -> bool {
     }
     let (d0, l0) = (first.dir, first.dir.length_squared());
     let cos2 = COHERENT_COS * COHERENT_COS;
-    // cos(d, d0) ≥ c without square roots: d·d0 > 0 and (d·d0)² ≥ c² |d|² |d0|²; four rays at
-    // a time (their directions' coordinates in lanes), the rest one by one.
-    let quads = rays.chunks_exact(4);
-    let rest = quads.remainder();
     let (x0, y0, z0) = (Vec4::splat(d0.x), Vec4::splat(d0.y), Vec4::splat(d0.z));
-    for q in quads {
-        let lanes = |f: fn(&Ray) -> f32| Vec4::new(f(&q[0]), f(&q[1]), f(&q[2]), f(&q[3]));
+    // cos(d, d0) ≥ c without square roots: d·d0 > 0 and (d·d0)² ≥ c² |d|² |d0|², four rays at
+    // a time (their directions' coordinates in lanes).
+    let within = |q: [&Ray; 4]| {
+        let lanes = |f: fn(&Ray) -> f32| Vec4::from_array(q.map(f));
         let (x, y, z) = (lanes(|r| r.dir.x), lanes(|r| r.dir.y), lanes(|r| r.dir.z));
-        // The sums in the order of `Vec3::dot`, as in the one-by-one test.
         let c = x * x0 + y * y0 + z * z0;
         let l = x * x + y * y + z * z;
-        if !(c.cmpgt(Vec4::ZERO) & (c * c).cmpge(cos2 * l * l0)).all() {
-            return false;
-        }
-    }
-    rest.iter().all(|r| {
-        let c = r.dir.dot(d0);
-        c > 0.0 && c * c >= cos2 * r.dir.length_squared() * l0
-    })
+        (c.cmpgt(Vec4::ZERO) & (c * c).cmpge(cos2 * l * l0)).all()
+    };
+    let quads = rays.chunks_exact(4);
+    // A last, partial quad is padded with the first ray, which is tested anyway.
+    let rest = quads.remainder();
+    quads
+        .into_iter()
+        .all(|q| within([&q[0], &q[1], &q[2], &q[3]]))
+        && (rest.is_empty() || within(std::array::from_fn(|i| rest.get(i).unwrap_or(first))))
 }
 
 /// The closest intersection found by a backend.
@@ -251,9 +249,9 @@ mod tests {
         assert!(!coherent(&[]));
     }
 
-    /// The test runs four rays at a time and the rest one by one: one ray outside the cone
-    /// makes any set incoherent, wherever it sits (in a quad or in the remainder), and any
-    /// set within the cone is coherent, whatever its length.
+    /// The test runs four rays at a time, a last partial quad padded: one ray outside the cone
+    /// makes any set incoherent, wherever it sits (in a full quad or in the partial one), and
+    /// any set within the cone is coherent, whatever its length.
     #[test]
     fn one_ray_outside_the_cone_anywhere_breaks_coherence() {
         let c = COHERENT_COS;

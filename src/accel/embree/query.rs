@@ -160,11 +160,11 @@ trait Packet {
 /// Four rays' origin and direction x, and their direction y, z, tnear and tfar, each as four
 /// lanes (a 4×4 transpose of each half of the rays).
 #[inline(always)]
-fn transpose4(q: &[Ray]) -> ([glam::Vec4; 4], [glam::Vec4; 4]) {
+fn transpose4(q: [&Ray; 4]) -> ([glam::Vec4; 4], [glam::Vec4; 4]) {
     let lo = |r: &Ray| glam::Vec4::new(r.origin.x, r.origin.y, r.origin.z, r.dir.x);
     let hi = |r: &Ray| glam::Vec4::new(r.dir.y, r.dir.z, r.tnear, r.tfar);
     let cols = |f: fn(&Ray) -> glam::Vec4| {
-        let m = glam::Mat4::from_cols(f(&q[0]), f(&q[1]), f(&q[2]), f(&q[3])).transpose();
+        let m = glam::Mat4::from_cols(f(q[0]), f(q[1]), f(q[2]), f(q[3])).transpose();
         [m.x_axis, m.y_axis, m.z_axis, m.w_axis]
     };
     (cols(lo), cols(hi))
@@ -204,9 +204,9 @@ macro_rules! packet_type {
                 let len = rays.len();
                 assert!(len <= $n && len == hits.len());
                 let (r, h) = (&mut self.p.ray, &mut self.p.hit);
-                // The rays four at a time, the rest one by one.
-                let quads = len / 4 * 4;
-                for (g, q) in rays[..quads].chunks_exact(4).enumerate() {
+                // The rays four at a time; lanes past the last ray (in a partial quad; the
+                // width is a multiple of 4) get copies of it, inactive like the rest.
+                let mut write = |g: usize, q: [&Ray; 4]| {
                     let lanes = 4 * g..4 * g + 4;
                     let ([ox, oy, oz, dx], [dy, dz, near, far]) = transpose4(q);
                     for (v, field) in [
@@ -221,12 +221,15 @@ macro_rules! packet_type {
                     ] {
                         v.write_to_slice(&mut field[lanes.clone()]);
                     }
+                };
+                let quads = rays.chunks_exact(4);
+                let rest = quads.remainder();
+                let full = quads.len();
+                for (g, q) in quads.enumerate() {
+                    write(g, [&q[0], &q[1], &q[2], &q[3]]);
                 }
-                for (i, ray) in rays.iter().enumerate().skip(quads) {
-                    (r.org_x[i], r.org_y[i], r.org_z[i]) =
-                        (ray.origin.x, ray.origin.y, ray.origin.z);
-                    (r.dir_x[i], r.dir_y[i], r.dir_z[i]) = (ray.dir.x, ray.dir.y, ray.dir.z);
-                    (r.tnear[i], r.tfar[i]) = (ray.tnear, ray.tfar);
+                if let Some(last) = rest.last() {
+                    write(full, std::array::from_fn(|i| rest.get(i).unwrap_or(last)));
                 }
                 // Embree reads only the IDs of the hit on input (as the C API's initialisation
                 // does).
