@@ -129,28 +129,27 @@ where
 }
 
 impl ShiftedSums<glam::Vec4> {
-    /// A run of samples (R, G, B, luminance) in f32 lanes as f64 statistics of the luminance
-    /// and of the three channels. (The render loop's per-pass runs are a few samples long, so
-    /// f32 sums of their shifted values lose nothing that matters to a variance.)
-    pub fn stats_rgb_luminance(&self) -> (Welford, Welford3) {
-        let wide = |v: glam::Vec4| v.truncate().as_dvec3();
-        let channels = ShiftedSums {
-            n: self.n,
-            shift: wide(self.shift),
-            sum: wide(self.sum),
-            sum_sq: wide(self.sum_sq),
-        };
-        (self.stats_luminance(), channels.stats())
-    }
-
-    /// The first half of [`stats_rgb_luminance`](Self::stats_rgb_luminance): the luminance's
-    /// statistics alone.
+    /// A run of samples (R, G, B, luminance) in f32 lanes as f64 statistics of the luminance.
+    /// (The render loop's per-pass runs are a few samples long, so f32 sums of their shifted
+    /// values lose nothing that matters to a variance.)
     pub fn stats_luminance(&self) -> Welford {
         ShiftedSums {
             n: self.n,
             shift: self.shift.w as f64,
             sum: self.sum.w as f64,
             sum_sq: self.sum_sq.w as f64,
+        }
+        .stats()
+    }
+
+    /// The same run as f64 statistics of the three channels.
+    pub fn stats_channels(&self) -> Welford3 {
+        let wide = |v: glam::Vec4| v.truncate().as_dvec3();
+        ShiftedSums {
+            n: self.n,
+            shift: wide(self.shift),
+            sum: wide(self.sum),
+            sum_sq: wide(self.sum_sq),
         }
         .stats()
     }
@@ -606,7 +605,7 @@ mod tests {
                 for x in chunk {
                     sums.add(glam::Vec4::from((*x, lum(*x))));
                 }
-                let (sl, sc) = sums.stats_rgb_luminance();
+                let (sl, sc) = (sums.stats_luminance(), sums.stats_channels());
                 l.merge(&sl);
                 c.merge(&sc);
             }

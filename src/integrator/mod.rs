@@ -161,12 +161,9 @@ impl<'f> TileFilm<'f> {
             for (i, sum) in row.iter_mut().enumerate() {
                 let k = j * w + i;
                 *sum += pass.sum[k].truncate();
+                self.luminance[j][i].merge(&pass.stats[k].stats_luminance());
                 if with_channels {
-                    let (luminance, channels) = pass.stats[k].stats_rgb_luminance();
-                    self.luminance[j][i].merge(&luminance);
-                    self.channels[j][i].merge(&channels);
-                } else {
-                    self.luminance[j][i].merge(&pass.stats[k].stats_luminance());
+                    self.channels[j][i].merge(&pass.stats[k].stats_channels());
                 }
                 self.count[j][i] = self.luminance[j][i].n;
             }
