@@ -178,8 +178,7 @@ fn grey_sphere(name: &str) -> specula::scene::Scene {
 /// A render cancelled part-way keeps exactly the tile passes it finished: every pixel has 0, 8
 /// or 16 samples, the render's sample count is their sum, the pixels that got both passes equal
 /// the full render's bit for bit, those with none are black and those with one are not. A
-/// render cancelled before it starts renders nothing. (40×36 pixels: 3×3 tiles, the last row
-/// and column partial; 16 spp: two passes of 8.)
+/// render cancelled before it starts renders nothing. (The grey sphere: 3×3 tiles, two passes.)
 fn cancelled_render_keeps_finished_passes(backend: Backend) {
     let scene = grey_sphere(&format!("cancel-{}", backend.name()));
     let full = common::render_scene(&scene, backend);
@@ -222,9 +221,9 @@ fn cancelled_render_keeps_finished_passes(backend: Backend) {
 
 /// The per-channel statistics of the variance image are kept only when asked for, and keeping
 /// them changes nothing else: the same image, sample counts and luminance statistics bit for
-/// bit; without them the film has no variance image. On a grey sphere before a white background every
-/// sample has R = G = B, so each channel's variance equals the luminance's (the sphere's rim,
-/// partly covered pixels, is where there is variance).
+/// bit; without them the film has no variance image. On a grey sphere before a white
+/// background every sample has R = G = B, so each channel's variance equals the luminance's
+/// (the sphere's rim, partly covered pixels, is where there is variance).
 fn variance_statistics_only_when_asked(backend: Backend) {
     let mut scene = grey_sphere(&format!("variance-{}", backend.name()));
     scene.settings.mode = specula::scene::Mode::Rgb;
