@@ -123,6 +123,8 @@ impl<'f> TileFilm<'f> {
         let (w, h) = (film.width as usize, film.height as usize);
         let tile = TILE as usize;
         let tiles_x = w.div_ceil(tile);
+        // Rows of the channels' statistics only if the film keeps them.
+        let channel_rows = if film.channels.is_empty() { 0 } else { tile };
         let mut tiles: Vec<TileFilm<'f>> = (0..tiles_x * h.div_ceil(tile))
             .map(|t| TileFilm {
                 x0: ((t % tiles_x) * tile) as u32,
@@ -130,7 +132,7 @@ impl<'f> TileFilm<'f> {
                 sum: Vec::with_capacity(tile),
                 count: Vec::with_capacity(tile),
                 luminance: Vec::with_capacity(tile),
-                channels: Vec::with_capacity(tile),
+                channels: Vec::with_capacity(channel_rows),
                 rays: RayCounts::default(),
                 samples: 0,
             })
