@@ -6,7 +6,8 @@
 //!   outside the timing). Throughput is reported in rays (criterion's "elem/s" = rays/s).
 //! * `traverse/...`: the exact rays that render traced — recorded once by wrapping the backend in
 //!   a [`Traverse`] that logs every call — replayed through Embree alone: the path tracer's
-//!   waves (camera rays, then each bounce's rays) in the same batches (`intersect_many`:
+//!   waves (camera rays, then each bounce's rays) in the same batches and calls
+//!   (`intersect_coherent` for the camera rays: packets; `intersect_many` for the others:
 //!   packets where coherent), any single rays (`intersect`) and the shadow rays (`occluded`)
 //!   one by one, on the same number of threads. This is the
 //!   render's traversal-only cost, so render Mrays/s ÷ traversal Mrays/s is the fraction of the
@@ -126,8 +127,11 @@ struct Recorder<'a, T> {
 
 #[derive(Default)]
 struct RayLog {
-    /// Waves (camera rays, then each bounce's rays), as passed to `intersect_many`.
+    /// Waves (camera rays, then each bounce's rays), as passed to `intersect_coherent` (the
+    /// camera rays) or `intersect_many`.
     batches: Vec<Vec<Ray>>,
+    /// Per wave: whether it came through `intersect_coherent`.
+    coherent: Vec<bool>,
     /// Single closest-hit rays (`intersect`), in the order traced. The path tracer traces its
     /// continuation rays in waves, so for the demos this holds none.
     closest: Vec<Ray>,
@@ -136,6 +140,19 @@ struct RayLog {
 }
 
 impl RayLog {
+    fn push_wave(&mut self, rays: &[Ray], coherent: bool) {
+        self.batches.push(rays.to_vec());
+        self.coherent.push(coherent);
+    }
+
+    /// The waves, each with whether it came through `intersect_coherent`.
+    fn waves(&self) -> impl Iterator<Item = (&[Ray], bool)> {
+        self.batches
+            .iter()
+            .map(Vec::as_slice)
+            .zip(self.coherent.iter().copied())
+    }
+
     fn total(&self) -> u64 {
         (self.batches.iter().map(Vec::len).sum::<usize>() + self.closest.len() + self.shadow.len())
             as u64
@@ -152,8 +169,12 @@ impl<T: Traverse> Traverse for Recorder<'_, T> {
         self.inner.occluded(ray)
     }
     fn intersect_many(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
-        self.log.lock().unwrap().batches.push(rays.to_vec());
+        self.log.lock().unwrap().push_wave(rays, false);
         self.inner.intersect_many(rays, hits)
+    }
+    fn intersect_coherent(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        self.log.lock().unwrap().push_wave(rays, true);
+        self.inner.intersect_coherent(rays, hits)
     }
     fn name(&self) -> &'static str {
         "recorder"
@@ -172,8 +193,8 @@ fn record(scene: &Scene, accel: &Accel) -> RayLog {
     })
 }
 
-/// Traces the recorded rays with the backend alone (on the current rayon pool): the camera
-/// waves with `intersect_many`, the rest in chunks of 256 single rays. Returns a checksum so
+/// Traces the recorded rays with the backend alone (on the current rayon pool): the waves
+/// through the calls the render made, the rest in chunks of 256 single rays. Returns a checksum so
 /// nothing is optimised away.
 fn replay(log: &RayLog, accel: &Accel) -> u64 {
     specula::with_traverse!(accel, a => replay_with(log, a))
@@ -183,12 +204,20 @@ fn replay_with<T: Traverse>(log: &RayLog, a: &T) -> u64 {
     let cam: u64 = log
         .batches
         .par_iter()
-        .map_init(Vec::new, |hits: &mut Vec<Option<Hit>>, rays| {
-            hits.clear();
-            hits.resize(rays.len(), None);
-            a.intersect_many(rays, hits);
-            hits.iter().filter(|h| h.is_some()).count() as u64
-        })
+        .zip(&log.coherent)
+        .map_init(
+            Vec::new,
+            |hits: &mut Vec<Option<Hit>>, (rays, &coherent)| {
+                hits.clear();
+                hits.resize(rays.len(), None);
+                if coherent {
+                    a.intersect_coherent(rays, hits);
+                } else {
+                    a.intersect_many(rays, hits);
+                }
+                hits.iter().filter(|h| h.is_some()).count() as u64
+            },
+        )
         .sum();
     let closest: u64 = log
         .closest
@@ -311,8 +340,10 @@ fn ratio_report(out: &Path) {
 
 /// The `SPECULA_WAVES=1` report: per wave of the path tracer (wave 0 = camera rays, wave d
 /// = the rays leaving the d-th bounce), the time Embree takes for the wave's rays as single
-/// rays, as 16-wide packets throughout, and as `intersect_many` traces them (packets where
-/// [`specula::accel::coherent`]); one thread, best of 3. The evidence for the coherence test.
+/// rays, as 16-wide packets throughout, as `intersect_many` traces them (packets where
+/// [`specula::accel::coherent`]), and as the render traces them (the camera rays through
+/// `intersect_coherent`: packets throughout); one thread, best of 3. The evidence for the
+/// coherence test, and for skipping it on camera rays.
 #[cfg(feature = "embree")]
 fn wave_report() {
     use specula::accel::embree::PacketSize;
@@ -325,9 +356,9 @@ fn wave_report() {
         };
         // A wave whose rays all start at the camera begins a batch's wavefront.
         let eye = scene.camera.origin;
-        let mut waves: Vec<Vec<&[Ray]>> = Vec::new();
+        let mut waves: Vec<Vec<(&[Ray], bool)>> = Vec::new();
         let mut d = 0;
-        for b in &log.batches {
+        for (b, coherent) in log.waves() {
             d = if b.iter().all(|r| r.origin == eye) {
                 0
             } else {
@@ -336,13 +367,13 @@ fn wave_report() {
             if waves.len() <= d {
                 waves.resize(d + 1, Vec::new());
             }
-            waves[d].push(b);
+            waves[d].push((b, coherent));
         }
         println!("\n{} {mode_name}, one thread (ms; best of 3)\n", demo.name);
         println!(
-            "| wave | rays | single rays | packets of 16 | `intersect_many` | single / packets |"
+            "| wave | rays | single rays | packets of 16 | `intersect_many` | as rendered | single / packets |"
         );
-        println!("|---:|---:|---:|---:|---:|---:|");
+        println!("|---:|---:|---:|---:|---:|---:|---:|");
         let longest = log.batches.iter().map(Vec::len).max().unwrap_or(0);
         let mut hits = vec![None; longest];
         let best = |f: &mut dyn FnMut()| {
@@ -355,24 +386,33 @@ fn wave_report() {
                 .fold(f64::INFINITY, f64::min)
         };
         for (d, batches) in waves.iter().enumerate() {
-            let n: usize = batches.iter().map(|b| b.len()).sum();
+            let n: usize = batches.iter().map(|(b, _)| b.len()).sum();
             let single = best(&mut || {
-                for r in batches.iter().flat_map(|b| b.iter()) {
+                for r in batches.iter().flat_map(|(b, _)| b.iter()) {
                     std::hint::black_box(e.intersect(r));
                 }
             });
             let packets = best(&mut || {
-                for b in batches {
+                for (b, _) in batches {
                     e.intersect_many_with(PacketSize::X16, b, &mut hits[..b.len()]);
                 }
             });
             let many = best(&mut || {
-                for b in batches {
+                for (b, _) in batches {
                     e.intersect_many(b, &mut hits[..b.len()]);
                 }
             });
+            let rendered = best(&mut || {
+                for &(b, coherent) in batches {
+                    if coherent {
+                        e.intersect_coherent(b, &mut hits[..b.len()]);
+                    } else {
+                        e.intersect_many(b, &mut hits[..b.len()]);
+                    }
+                }
+            });
             println!(
-                "| {d} | {n} | {single:.1} | {packets:.1} | {many:.1} | {:.2} |",
+                "| {d} | {n} | {single:.1} | {packets:.1} | {many:.1} | {rendered:.1} | {:.2} |",
                 single / packets
             );
         }

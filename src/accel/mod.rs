@@ -135,6 +135,13 @@ pub trait Traverse: Sync {
             *hit = self.intersect(ray);
         }
     }
+    /// Closest hits for a batch of rays known to travel alike, such as a batch's camera rays
+    /// (a pinhole's rays through a few neighbouring pixels, every one of them inside the
+    /// field of view): backends with packets trace them as packets throughout, without
+    /// [`coherent`]'s test. The default is [`intersect_many`](Self::intersect_many).
+    fn intersect_coherent(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        self.intersect_many(rays, hits)
+    }
     /// A short human-readable name ("embree", "bvh").
     fn name(&self) -> &'static str;
 }

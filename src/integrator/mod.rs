@@ -205,9 +205,10 @@ struct Batch<'m> {
 /// The image is rendered in passes of [`PASS_SPP`] samples; each pass renders all
 /// [`TILE`]² tiles in parallel. Within a tile the pass's paths are traced as a wavefront
 /// (see [`path`]): the camera rays of all its pixel samples, pixel-major, as one wave, then
-/// the rays they spawned, wave after wave, each wave with one
-/// [`Traverse::intersect_many`] call (packets of 16 on Embree: the samples of one pixel that
-/// took the same turns travel alike); at the end the rays that escaped to the environment are
+/// the rays they spawned, wave after wave, each wave with one call of the backend — the camera
+/// rays with [`Traverse::intersect_coherent`] (packets of 16 on Embree), the others with
+/// [`Traverse::intersect_many`] (packets where the samples of one pixel that took the same
+/// turns travel alike); at the end the rays that escaped to the environment are
 /// looked up together
 /// ([`crate::environment::Environment::radiance_many`]). Every pixel sample draws
 /// from its own generator keyed by (seed, pixel, sample) and pixels add their samples in
@@ -408,14 +409,20 @@ impl<T: Traverse> Context<'_, T> {
     ) {
         self.start_paths(batch, pixels, samples, strata);
         counts.camera += batch.rays.len() as u64;
+        let mut camera = true;
         while !batch.wave.is_empty() {
             let len = batch.wave.len();
             if batch.hits.len() < len {
                 // Split paths: a wave may hold more rays than the batch has paths.
                 batch.hits.resize(len, None);
             }
-            self.accel
-                .intersect_many(&batch.rays, &mut batch.hits[..len]);
+            let hits = &mut batch.hits[..len];
+            if std::mem::take(&mut camera) {
+                // The samples of neighbouring pixels: coherent without a test.
+                self.accel.intersect_coherent(&batch.rays, hits);
+            } else {
+                self.accel.intersect_many(&batch.rays, hits);
+            }
             self.shade_wave(batch, counts);
             // The next wave: reflections (the buffers themselves, swapped in), then
             // refractions.

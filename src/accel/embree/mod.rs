@@ -148,6 +148,17 @@ impl Traverse for EmbreeAccel {
         );
     }
 
+    /// Packets of [`packet_size`](Self::packet_size) throughout (a last chunk of fewer than
+    /// [`COHERENT_MIN_RAYS`](super::COHERENT_MIN_RAYS) rays as single rays).
+    fn intersect_coherent(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        let Some(packet) = self.packet else {
+            return self.intersect_many(rays, hits);
+        };
+        query::intersect_chunks(&self.scene, packet, rays, hits, &self.sphere, |chunk| {
+            chunk.len() >= super::COHERENT_MIN_RAYS
+        });
+    }
+
     fn name(&self) -> &'static str {
         "embree"
     }

@@ -311,10 +311,8 @@ fn packets_match_single_rays() {
         single.iter().flatten().any(|h| h.geom_id == 1),
         "no ray hit the sphere"
     );
-    for size in [PacketSize::X4, PacketSize::X8, PacketSize::X16] {
-        let mut packed = vec![None; rays.len()];
-        accel.intersect_many_with(size, &rays, &mut packed);
-        for (i, (s, p)) in single.iter().zip(&packed).enumerate() {
+    let agrees = |what: &str, packed: &[Option<Hit>]| {
+        for (i, (s, p)) in single.iter().zip(packed).enumerate() {
             let same = match (s, p) {
                 (None, None) => true,
                 (Some(s), Some(p)) if (s.geom_id, s.prim_id) == (p.geom_id, p.prim_id) => {
@@ -326,14 +324,28 @@ fn packets_match_single_rays() {
             };
             assert!(
                 same,
-                "{size:?} ray {i} {:?}: single {s:?}, packet {p:?}",
+                "{what} ray {i} {:?}: single {s:?}, packet {p:?}",
                 rays[i]
             );
         }
+    };
+    for size in [PacketSize::X4, PacketSize::X8, PacketSize::X16] {
+        let mut packed = vec![None; rays.len()];
+        accel.intersect_many_with(size, &rays, &mut packed);
+        agrees(&format!("{size:?}"), &packed);
     }
     let mut default = vec![None; rays.len()];
     accel.intersect_many(&rays, &mut default);
     assert_eq!(default.iter().filter(|h| h.is_some()).count(), hits);
+    // Packets throughout, incoherent rays included (correct, if slower), and a last chunk
+    // of 501 mod 16 = 5 rays.
+    let mut coherent = vec![None; rays.len()];
+    accel.intersect_coherent(&rays, &mut coherent);
+    agrees("intersect_coherent", &coherent);
+    // Fewer rays than a packet's minimum go one by one.
+    let mut few = vec![None; 3];
+    accel.intersect_coherent(&rays[..3], &mut few);
+    agrees("intersect_coherent, 3 rays", &few);
 }
 
 #[test]
