@@ -232,11 +232,11 @@ macro_rules! packet_type {
                     write(full, std::array::from_fn(|i| rest.get(i).unwrap_or(last)));
                 }
                 // Embree reads only the IDs of the hit on input (as the C API's initialisation
-                // does).
-                h.geomID[..len].fill(INVALID);
-                h.primID[..len].fill(INVALID);
+                // does); all lanes, a fixed width (inactive ones are ignored).
+                h.geomID.fill(INVALID);
+                h.primID.fill(INVALID);
                 for level in h.instID.iter_mut() {
-                    level[..len].fill(INVALID);
+                    level.fill(INVALID);
                 }
                 self.valid.0 = std::array::from_fn(|i| if i < len { -1 } else { 0 });
                 #[cfg(not(embree4))]
@@ -301,7 +301,9 @@ pub(super) fn intersect_chunks(
     }
 }
 
-/// [`intersect_chunks`] with packets of type `P`, one packet buffer for the whole call.
+/// [`intersect_chunks`] with packets of type `P`, one packet buffer for the whole call, made
+/// when the first packet needs it (the deep waves of a glass path, a few scattered rays each,
+/// often need none).
 fn chunks<P: Packet>(
     scene: &Scene,
     rays: &[Ray],
@@ -309,10 +311,12 @@ fn chunks<P: Packet>(
     sphere: &[bool],
     as_packet: impl Fn(&[Ray]) -> bool,
 ) {
-    let mut packet = P::new();
+    let mut packet: Option<P> = None;
     for (rays, hits) in rays.chunks(P::N).zip(hits.chunks_mut(P::N)) {
         if as_packet(rays) {
-            packet.trace(scene, rays, hits, sphere);
+            packet
+                .get_or_insert_with(P::new)
+                .trace(scene, rays, hits, sphere);
         } else {
             for (ray, hit) in rays.iter().zip(hits.iter_mut()) {
                 *hit = intersect1(scene, ray, sphere);
