@@ -221,7 +221,8 @@ pub fn render<T: Traverse>(
 ) -> RenderOutput {
     // One-time set-up outside the render clock, like the scene's loading (and only where
     // needed: building the spectra's table fits the Smits basis, ≈ 25 ms; the media's table
-    // evaluates every medium at every knot interval's ends, ≈ 1 ms for the gold bunny).
+    // evaluates every medium at every knot interval's ends, ≈ 1 ms for the gold bunny; the
+    // scene's bounds, for the rays' offset, visit every vertex).
     let lane_table = match settings.mode {
         Mode::Spectral => Some(LaneTable::get()),
         Mode::Rgb => None,
@@ -230,6 +231,7 @@ pub fn render<T: Traverse>(
         Mode::Spectral => Some(MediaTable::new(&scene.media, scene.unit_m)),
         Mode::Rgb => None,
     };
+    let offset_floor = 1e-6 * scene.bounds().radius().max(1e-3);
     let start = Instant::now();
     let (w, h) = (settings.width, settings.height);
     // Every tile writes its rows of the film, so that every pass merges its samples in
@@ -247,7 +249,7 @@ pub fn render<T: Traverse>(
         settings,
         raygen: scene.camera.rays(w, h),
         strata: ((settings.spp as f64).sqrt() as u32).max(1),
-        offset_floor: 1e-6 * scene.bounds().radius().max(1e-3),
+        offset_floor,
         rgb_media: &rgb_media,
         lane_table,
         media_table,
