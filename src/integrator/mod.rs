@@ -173,9 +173,21 @@ impl<'f> TileFilm<'f> {
     }
 }
 
-/// Scratch buffers of a tile pass, allocated once per tile pass (never per ray) and reused by
-/// its batches. A batch holds the pass's samples of up to [`BATCH_PIXELS`] pixels,
-/// pixel-major (the samples of a pixel side by side).
+/// A render thread's scratch buffers, made once per rayon job of a pass (`map_init`) and
+/// reused by every tile pass it renders: nothing is allocated per tile pass, per batch or
+/// per ray.
+struct Scratch<'m> {
+    batch: Batch<'m>,
+    /// The tile pass's per-pixel sums, merged into its [`TileFilm`] after the pass.
+    tile: TileResult,
+    /// The pass's sample positions within a pixel, and the tile's pixels (row-major).
+    strata: Vec<(f32, f32, f32)>,
+    pixels: Vec<(u32, u32)>,
+}
+
+/// The buffers of a batch: the pass's samples of up to [`BATCH_PIXELS`] pixels of a tile,
+/// pixel-major (the samples of a pixel side by side), traced as one wavefront. Reused by
+/// every batch of a thread's tile passes ([`Scratch`]).
 struct Batch<'m> {
     /// The current wave: its segments, their rays (as the backend takes them) and hits.
     wave: Vec<Segment>,
@@ -261,15 +273,18 @@ pub fn render<T: Traverse>(
         let s1 = (s0 + PASS_SPP).min(settings.spp);
         let done = tiles
             .par_iter_mut()
-            .map(|tile| {
-                if control.cancel.load(Ordering::Relaxed) {
-                    return 0;
-                }
-                let result = ctx.render_tile(tile.x0, tile.y0, s0..s1);
-                tile.merge(&result, s1 - s0);
-                (control.progress)((result.sum.len() as u32 * (s1 - s0)) as u64);
-                1
-            })
+            .map_init(
+                || ctx.scratch(),
+                |scratch, tile| {
+                    if control.cancel.load(Ordering::Relaxed) {
+                        return 0;
+                    }
+                    ctx.render_tile(scratch, tile.x0, tile.y0, s0..s1);
+                    tile.merge(&scratch.tile, s1 - s0);
+                    (control.progress)((scratch.tile.sum.len() as u32 * (s1 - s0)) as u64);
+                    1
+                },
+            )
             .sum::<usize>();
         complete = done == tiles.len();
         s0 = s1;
@@ -319,48 +334,74 @@ impl<T: Traverse> Context<'_, T> {
         }
     }
 
-    fn render_tile(&self, x0: u32, y0: u32, samples: std::ops::Range<u32>) -> TileResult {
+    /// A thread's scratch buffers, sized for a full batch of a full pass.
+    fn scratch(&self) -> Scratch<'_> {
+        let m = BATCH_PIXELS * MAX_PASS_SPP;
+        let n = (TILE * TILE) as usize;
+        Scratch {
+            batch: Batch {
+                wave: Vec::with_capacity(m),
+                rays: Vec::with_capacity(m),
+                hits: vec![None; m],
+                reflected: Vec::with_capacity(m),
+                reflected_rays: Vec::with_capacity(m),
+                refracted: Vec::with_capacity(m),
+                refracted_rays: Vec::with_capacity(m),
+                media: match &self.media_table {
+                    Some(table) => PathMedia::lazy(table),
+                    None => PathMedia::fixed(self.rgb_media),
+                },
+                rngs: Vec::with_capacity(m),
+                radiance: Vec::with_capacity(m),
+                active: Vec::with_capacity(m),
+                samples: Vec::with_capacity(m),
+                escapes: Vec::with_capacity(2 * m),
+                escape_dirs: Vec::with_capacity(2 * m),
+                escape_rgb: Vec::with_capacity(2 * m),
+            },
+            tile: TileResult {
+                sum: Vec::with_capacity(n),
+                stats: Vec::with_capacity(n),
+                rays: RayCounts::default(),
+            },
+            strata: Vec::with_capacity(MAX_PASS_SPP),
+            pixels: Vec::with_capacity(n),
+        }
+    }
+
+    /// Renders samples `samples` of the tile whose top-left pixel is (x0, y0) into
+    /// `scratch.tile`: its pixels' sums, row-major, and its ray counts.
+    fn render_tile(
+        &self,
+        scratch: &mut Scratch<'_>,
+        x0: u32,
+        y0: u32,
+        samples: std::ops::Range<u32>,
+    ) {
         let settings = self.settings;
         let w = settings.width;
         let (tw, th) = (TILE.min(w - x0), TILE.min(settings.height - y0));
         let n = (tw * th) as usize;
         let spp = samples.len();
-        let mut tile = TileResult {
-            sum: vec![Vec4::ZERO; n],
-            stats: vec![ShiftedSums::default(); n],
-            rays: RayCounts::default(),
-        };
-        // A batch: the pass's samples of up to `BATCH_PIXELS` pixels of the tile.
-        let m = BATCH_PIXELS.min(n) * spp;
-        let mut batch = Batch {
-            wave: Vec::with_capacity(m),
-            rays: Vec::with_capacity(m),
-            hits: vec![None; m],
-            reflected: Vec::with_capacity(m),
-            reflected_rays: Vec::with_capacity(m),
-            refracted: Vec::with_capacity(m),
-            refracted_rays: Vec::with_capacity(m),
-            media: match &self.media_table {
-                Some(table) => PathMedia::lazy(table),
-                None => PathMedia::fixed(self.rgb_media),
-            },
-            rngs: Vec::with_capacity(m),
-            radiance: Vec::with_capacity(m),
-            active: Vec::with_capacity(m),
-            samples: Vec::with_capacity(m),
-            escapes: Vec::with_capacity(2 * m),
-            escape_dirs: Vec::with_capacity(2 * m),
-            escape_rgb: Vec::with_capacity(2 * m),
-        };
-        let strata: Vec<(f32, f32, f32)> = samples.clone().map(|s| self.stratum(s)).collect();
-        let pixels: Vec<(u32, u32)> = (y0..y0 + th)
-            .flat_map(|y| (x0..x0 + tw).map(move |x| (x, y)))
-            .collect();
+        let Scratch {
+            batch,
+            tile,
+            strata,
+            pixels,
+        } = scratch;
+        tile.sum.clear();
+        tile.sum.resize(n, Vec4::ZERO);
+        tile.stats.clear();
+        tile.stats.resize(n, ShiftedSums::default());
+        tile.rays = RayCounts::default();
+        strata.clear();
+        strata.extend(samples.clone().map(|s| self.stratum(s)));
+        pixels.clear();
+        pixels.extend((y0..y0 + th).flat_map(|y| (x0..x0 + tw).map(move |x| (x, y))));
         for (c, chunk) in pixels.chunks(BATCH_PIXELS).enumerate() {
-            self.trace_batch(&mut batch, chunk, samples.clone(), &strata, &mut tile.rays);
-            self.add_samples(&mut tile, c * BATCH_PIXELS, &batch, spp);
+            self.trace_batch(batch, chunk, samples.clone(), strata, &mut tile.rays);
+            self.add_samples(tile, c * BATCH_PIXELS, batch, spp);
         }
-        tile
     }
 
     /// Adds the radiance of the batch's paths to the film of the tile, as linear sRGB: the
