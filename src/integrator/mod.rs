@@ -173,9 +173,10 @@ impl<'f> TileFilm<'f> {
     }
 }
 
-/// A render thread's scratch buffers, made once per rayon job of a pass (`map_init`) and
-/// reused by every tile pass it renders: nothing is allocated per tile pass, per batch or
-/// per ray.
+/// Scratch buffers, made once per rayon job of a pass (`map_init`: a few dozen in a render,
+/// against thousands of tile passes) and reused by every tile pass the job renders. They are
+/// sized for a full batch of a full pass and only grow (a split wave longer than that), so
+/// nothing is allocated per tile pass, per batch or per ray.
 struct Scratch<'m> {
     batch: Batch<'m>,
     /// The tile pass's per-pixel sums, merged into its [`TileFilm`] after the pass.
