@@ -145,7 +145,9 @@ impl RayLog {
         self.coherent.push(coherent);
     }
 
-    /// The waves, each with whether it came through `intersect_coherent`.
+    /// The waves, each with whether it came through `intersect_coherent` (for the Embree-only
+    /// waves report).
+    #[cfg(feature = "embree")]
     fn waves(&self) -> impl Iterator<Item = (&[Ray], bool)> {
         self.batches
             .iter()
