@@ -216,10 +216,15 @@ impl Film {
         }
     }
 
+    /// Whether the film keeps the per-channel statistics (made with `channels`).
+    pub fn keeps_channels(&self) -> bool {
+        self.channels.len() == self.luminance.len()
+    }
+
     /// Per pixel and channel, the variance of the pixel's value (s²/n): the variance image;
     /// `None` for a film made without the channels' statistics.
     pub fn variance_image(&self) -> Option<Vec<Vec3>> {
-        (self.channels.len() == self.luminance.len()).then(|| {
+        self.keeps_channels().then(|| {
             self.channels
                 .iter()
                 .map(|w| w.variance_of_mean().as_vec3())

@@ -124,7 +124,7 @@ impl<'f> TileFilm<'f> {
         let tile = TILE as usize;
         let tiles_x = w.div_ceil(tile);
         // Rows of the channels' statistics only if the film keeps them.
-        let channel_rows = if film.channels.is_empty() { 0 } else { tile };
+        let channel_rows = if film.keeps_channels() { tile } else { 0 };
         let mut tiles: Vec<TileFilm<'f>> = (0..tiles_x * h.div_ceil(tile))
             .map(|t| TileFilm {
                 x0: ((t % tiles_x) * tile) as u32,
