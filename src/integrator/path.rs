@@ -39,7 +39,7 @@ use crate::optics;
 use crate::rng::Rng;
 use crate::scene::{Mode, RenderSettings, Scene, Surface, SurfaceHit};
 use crate::spectrum::{lanes::hero_lane, LaneSample, LaneTable};
-use glam::{Vec3, Vec4};
+use glam::{Vec3, Vec3A, Vec4};
 use num_complex::Complex64;
 
 /// Index of the air medium in [`Scene::media`].
@@ -763,7 +763,11 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
     fn dielectric(&mut self, ray: &Ray, sh: &SurfaceHit, at: Arrival) {
         let Arrival { depth, stack, beta } = at;
         let material = &self.scene.materials[sh.material as usize];
-        let entering = ray.dir.dot(sh.ng) < 0.0;
+        // In SIMD registers; the ray arrives along d (wo = −d).
+        let d = Vec3A::from(ray.dir);
+        let (ng, ns) = (Vec3A::from(sh.ng), Vec3A::from(sh.ns));
+        let (d_ng, d_ns) = (d.dot(ng), d.dot(ns));
+        let entering = d_ng < 0.0;
         let from = stack.current();
         let (next_stack, to) = if entering {
             (stack.entered(material.inside), material.inside)
@@ -791,22 +795,27 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         // The direction follows the mean real index ratio of the active lanes (one lane once
         // terminated; in RGB mode the three channels share a direction).
         let eta = (nt_lanes * self.active).element_sum() / (ni_lanes * self.active).element_sum();
-        let wo = -ray.dir;
-        // Normals on the incident side: geometric, and shading if it is consistent — its
-        // reflection must stay on the incident side of the geometric surface and its refraction
-        // cross it; otherwise (an interpolated normal far from the facet's) the geometric
-        // normal is used, so the media stack always matches the side the ray is on.
-        let ng = if sh.ng.dot(wo) > 0.0 { sh.ng } else { -sh.ng };
-        let ns = if sh.ns.dot(wo) > 0.0 { sh.ns } else { -sh.ns };
-        // (Directions about the shading normal are computed once and kept if consistent.)
-        let (reflect_ns, refract_ns) = (optics::reflect(wo, ns), optics::refract(wo, ns, eta));
-        let consistent = reflect_ns.dot(ng) > 0.0 && refract_ns.is_none_or(|d| d.dot(ng) < 0.0);
-        let (n, reflected_dir, refracted) = if consistent {
-            (ns, reflect_ns, refract_ns)
+        let inv_eta = (eta > 0.0 && eta.is_finite()).then(|| 1.0 / eta);
+        // Normals on the incident side (towards wo): geometric, and shading if it is consistent
+        // — its reflection must stay on the incident side of the geometric surface and its
+        // refraction cross it; otherwise (an interpolated normal far from the facet's) the
+        // geometric normal is used, so the media stack always matches the side the ray is on.
+        // (cos θ_i = wo·n = −d·n on the incident side.)
+        let (ng, cos_ng) = if entering { (ng, -d_ng) } else { (-ng, d_ng) };
+        let (ns, cos_ns) = if d_ns < 0.0 { (ns, -d_ns) } else { (-ns, d_ns) };
+        let reflected_ns = optics::reflect_arriving(d, ns, cos_ns);
+        let refracted_ns = inv_eta.and_then(|inv| optics::refract_arriving(d, ns, cos_ns, inv));
+        let consistent = reflected_ns.dot(ng) > 0.0 && refracted_ns.is_none_or(|t| t.dot(ng) < 0.0);
+        let (cos_i, reflected_dir, refracted) = if consistent {
+            (cos_ns, reflected_ns, refracted_ns)
         } else {
-            (ng, optics::reflect(wo, ng), optics::refract(wo, ng, eta))
+            (
+                cos_ng,
+                optics::reflect_arriving(d, ng, cos_ng),
+                inv_eta.and_then(|inv| optics::refract_arriving(d, ng, cos_ng, inv)),
+            )
         };
-        let cos_i = wo.dot(n).clamp(0.0, 1.0);
+        let cos_i = cos_i.clamp(0.0, 1.0);
         // Every lane at its own indices (all alike without dispersion).
         let r = match refracted {
             None => Vec4::ONE,
@@ -814,8 +823,12 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         } * self.active;
         let t = (Vec4::ONE - r) * self.active;
         let scale = optics::radiance_scale_on_transmission_lanes(ni_lanes, nt_lanes);
-        let floor = self.offset_floor;
-        let spawn_along = |dir| spawn(sh.p, sh.ng, dir, floor);
+        // The reflection leaves on the incident side of the geometric surface, the refraction
+        // on the other (as the normal was chosen to make them).
+        let pos = Vec3A::from(sh.p);
+        let off = spawn_offset(sh.p, self.offset_floor) * ng;
+        let reflected_ray = || Ray::new((pos + off).into(), reflected_dir.into());
+        let refracted_ray = |t: Vec3A| Ray::new((pos - off).into(), t.into());
         if depth < self.split {
             // Splitting: L = R·L_r + (n_i/n_t)²·T·L_t, both branches traced.
             let path = self.path;
@@ -827,12 +840,12 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
             };
             if r.max_element() > 0.0 {
                 let seg = branch(stack, beta * r);
-                self.push(RayKind::Reflection, seg, spawn_along(reflected_dir));
+                self.push(RayKind::Reflection, seg, reflected_ray());
             }
             if let Some(dir) = refracted {
                 if t.max_element() > 0.0 {
                     let seg = branch(next_stack, beta * t * scale);
-                    self.push(RayKind::Refraction, seg, spawn_along(dir));
+                    self.push(RayKind::Refraction, seg, refracted_ray(dir));
                 }
             }
             return;
@@ -840,10 +853,10 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         // Russian roulette: reflect with probability p = R (mean over the lanes), else refract.
         let p = self.mean_active(r).clamp(0.0, 1.0);
         if self.rng().uniform() < p {
-            let ray = spawn_along(reflected_dir);
+            let ray = reflected_ray();
             self.follow(at, RayKind::Reflection, ray, r / p, stack);
         } else if let Some(dir) = refracted {
-            let ray = spawn_along(dir);
+            let ray = refracted_ray(dir);
             self.follow(
                 at,
                 RayKind::Refraction,

@@ -3,9 +3,11 @@
 //! Each formula is one small function named after the physics, with the formula in its doc
 //! comment:
 //!
-//! * [`reflect`] — the law of reflection (f32 directions).
+//! * [`reflect`] — the law of reflection (f32 directions); [`reflect_arriving`], the same for a
+//!   ray arriving at the surface with its cosine known (the path tracer's form).
 //! * [`refract`] — Snell's law in vector form (f32 directions), `None` on total internal
-//!   reflection; [`critical_angle`], [`brewster_angle`].
+//!   reflection; [`refract_arriving`] and [`cos_transmitted`], its forms for an arriving ray and
+//!   for the cosines alone; [`critical_angle`], [`brewster_angle`].
 //! * [`fresnel_dielectric`] — exact Fresnel reflectance between two real indices (f64).
 //! * [`fresnel_complex`] — exact Fresnel reflectance between two complex indices `n + ik`
 //!   (conductors, absorbing media such as glass-to-wine) (f64).
@@ -35,8 +37,8 @@ pub use fresnel::{
     fresnel_complex, fresnel_conductor, fresnel_dielectric, fresnel_dielectric_lanes,
     normal_incidence_reflectance, transmittance, Fresnel,
 };
-pub use reflect::reflect;
+pub use reflect::{reflect, reflect_arriving};
 pub use snell::{
-    brewster_angle, critical_angle, radiance_scale_on_transmission,
-    radiance_scale_on_transmission_lanes, refract,
+    brewster_angle, cos_transmitted, critical_angle, radiance_scale_on_transmission,
+    radiance_scale_on_transmission_lanes, refract, refract_arriving,
 };

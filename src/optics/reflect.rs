@@ -1,6 +1,6 @@
 //! The law of reflection.
 
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 
 /// Mirror reflection of `wo` about the normal `n`: **r = −wo + 2 (wo·n) n**.
 ///
@@ -13,12 +13,30 @@ pub fn reflect(wo: Vec3, n: Vec3) -> Vec3 {
     -wo + 2.0 * wo.dot(n) * n
 }
 
+/// The law of reflection for a ray arriving along `d` (towards the surface) at the unit normal
+/// `n` on its side, with **cos θ_i = −d·n** already known: **r = d + 2 cos θ_i n** — [`reflect`]
+/// with wo = −d, in SIMD registers.
+#[inline]
+pub fn reflect_arriving(d: Vec3A, n: Vec3A, cos_i: f32) -> Vec3A {
+    d + (2.0 * cos_i) * n
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn assert_close(a: Vec3, b: Vec3, tol: f32) {
         assert!((a - b).abs().max_element() <= tol, "{a} != {b}");
+    }
+
+    #[test]
+    fn arriving_form_matches_reflect() {
+        let n = Vec3::new(0.3, 0.9, -0.2).normalize();
+        for wo in [Vec3::new(0.5, 0.5, 0.1), Vec3::new(-0.9, 0.1, 0.3), Vec3::Y] {
+            let wo = wo.normalize();
+            let r = reflect_arriving((-wo).into(), n.into(), wo.dot(n));
+            assert_eq!(Vec3::from(r), reflect(wo, n));
+        }
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! Snell's law: the refracted direction, the special angles, and the radiance scale on crossing.
 
-use glam::{Vec3, Vec4};
+use glam::{Vec3, Vec3A, Vec4};
 
 /// Refraction by Snell's law, **n_i sin θ_i = n_t sin θ_t**, in vector form:
 ///
@@ -27,14 +27,30 @@ pub fn refract(wi: Vec3, n: Vec3, eta: f32) -> Option<Vec3> {
     } else {
         (n, cos_signed)
     };
-    let inv_eta = 1.0 / eta;
+    refract_arriving(Vec3A::from(-wi), n.into(), cos_i, 1.0 / eta).map(Vec3::from)
+}
+
+/// Snell's law for a ray arriving along `d` (towards the surface) at the unit normal `n` on its
+/// side, with **cos θ_i = −d·n ≥ 0** already known and `inv_eta` = 1/η = n_i / n_t:
+/// **w_t = d/η + (cos θ_i/η − cos θ_t) n** — [`refract`] with wi = −d, in SIMD registers;
+/// `None` on total internal reflection.
+#[inline]
+pub fn refract_arriving(d: Vec3A, n: Vec3A, cos_i: f32, inv_eta: f32) -> Option<Vec3A> {
+    let cos_t = cos_transmitted(cos_i, inv_eta)?;
+    Some(d * inv_eta + (cos_i * inv_eta - cos_t) * n)
+}
+
+/// Snell's law for the cosines: **cos θ_t = √(1 − sin²θ_i / η²)**, sin²θ_i = 1 − cos²θ_i,
+/// given `cos_i` = cos θ_i ≥ 0 and `inv_eta` = 1/η = n_i / n_t; `None` on total internal
+/// reflection (sin²θ_t ≥ 1). [`refract`] builds the direction from it.
+#[inline]
+pub fn cos_transmitted(cos_i: f32, inv_eta: f32) -> Option<f32> {
     let sin2_i = (1.0 - cos_i * cos_i).max(0.0);
     let sin2_t = sin2_i * (inv_eta * inv_eta);
     if sin2_t >= 1.0 {
         return None;
     }
-    let cos_t = (1.0 - sin2_t).sqrt();
-    Some(-wi * inv_eta + (cos_i * inv_eta - cos_t) * n)
+    Some((1.0 - sin2_t).sqrt())
 }
 
 /// The critical angle for total internal reflection, **θ_c = asin(n_t / n_i)** (radians), or
@@ -84,6 +100,7 @@ pub fn radiance_scale_on_transmission_lanes(n_i: Vec4, n_t: Vec4) -> Vec4 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use glam::Quat;
 
     const N_BK7: f64 = 1.5167984379;
 
@@ -153,6 +170,26 @@ mod tests {
         let wt = refract(wi, Vec3::Y, 1.5).unwrap();
         let back = refract(-wt, Vec3::Y, 1.0 / 1.5).unwrap();
         assert!((back + wi).length() < 1e-5);
+    }
+
+    /// The form for an arriving ray with its cosine known (the path tracer's) is `refract`
+    /// exactly, TIR included; `cos_transmitted` is the cosine of the result.
+    #[test]
+    fn arriving_form_matches_refract() {
+        let n = Vec3::new(0.2, 0.9, -0.1).normalize();
+        for (theta, azimuth) in [(0.0f32, 0.0f32), (30.0, 37.0), (60.0, 200.0), (85.0, 10.0)] {
+            let wi = Quat::from_rotation_arc(Vec3::Y, n) * dir_at(theta, azimuth);
+            for eta in [1.5f32, 1.0 / 1.5, 1.33, 1.0] {
+                let cos_i = wi.dot(n);
+                let t = refract_arriving((-wi).into(), n.into(), cos_i, 1.0 / eta);
+                assert_eq!(t.map(Vec3::from), refract(wi, n, eta), "{theta}° {eta}");
+                let cos_t = cos_transmitted(cos_i, 1.0 / eta);
+                assert_eq!(t.is_none(), cos_t.is_none());
+                if let (Some(t), Some(cos_t)) = (t, cos_t) {
+                    assert!((Vec3::from(t).dot(-n) - cos_t).abs() < 1e-6);
+                }
+            }
+        }
     }
 
     #[test]
