@@ -437,17 +437,23 @@ pub fn spawn(p: Vec3, ng: Vec3, dir: Vec3, floor: f32) -> Ray {
     Ray::new(p + off * side, dir)
 }
 
-/// Mirror reflection of `wo` about the shading normal, or about the geometric normal where the
-/// shading normal would send it below the surface.
+/// Mirror reflection of a ray arriving along `d` about the shading normal, or about the
+/// geometric normal where the shading normal would send it below the surface; and, as the ray
+/// to continue, that direction leaving `sh.p` on the incident side of the geometric surface.
 #[inline]
-fn reflect_off(wo: Vec3, sh: &SurfaceHit) -> Vec3 {
-    let ng = if sh.ng.dot(wo) > 0.0 { sh.ng } else { -sh.ng };
-    let r = optics::reflect(wo, sh.ns);
-    if r.dot(ng) > 0.0 {
+fn reflect_off(d: Vec3, sh: &SurfaceHit, floor: f32) -> Ray {
+    let d = Vec3A::from(d);
+    let (ng, ns) = (Vec3A::from(sh.ng), Vec3A::from(sh.ns));
+    let d_ng = d.dot(ng);
+    let (ng, cos_ng) = if d_ng < 0.0 { (ng, -d_ng) } else { (-ng, d_ng) };
+    let r = optics::reflect_arriving(d, ns, -d.dot(ns));
+    let dir = if r.dot(ng) > 0.0 {
         r
     } else {
-        optics::reflect(wo, ng)
-    }
+        optics::reflect_arriving(d, ng, cos_ng)
+    };
+    let origin = Vec3A::from(sh.p) + spawn_offset(sh.p, floor) * ng;
+    Ray::new(origin.into(), dir.into())
 }
 
 /// The lanes that carry radiance at the start of a path: R, G, B in RGB mode (lane 3 unused),
@@ -633,9 +639,9 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         let direct = match material.surface {
             Surface::Diffuse => self.diffuse(ray, &sh, material.kd, at),
             Surface::Mirror => {
-                let dir = reflect_off(-ray.dir, &sh);
+                let next = reflect_off(ray.dir, &sh, self.offset_floor);
                 let ks = self.albedo(material.ks);
-                self.continue_with(ks, &sh, dir, at);
+                self.continue_with(ks, next, at);
                 Vec4::ZERO
             }
             Surface::Metal => {
@@ -668,9 +674,9 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         }
     }
 
-    /// Follows a single direction with reflectance `albedo`: weighted by it before the split
-    /// depth, by roulette with p = max(albedo) after.
-    fn continue_with(&mut self, albedo: Vec4, sh: &SurfaceHit, dir: Vec3, at: Arrival) {
+    /// Follows a single continuation `ray` with reflectance `albedo`: weighted by it before the
+    /// split depth, by roulette with p = max(albedo) after.
+    fn continue_with(&mut self, albedo: Vec4, ray: Ray, at: Arrival) {
         let mut w = albedo * self.active;
         if at.depth >= self.split {
             let p = w.max_element().min(1.0);
@@ -679,7 +685,6 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
             }
             w /= p;
         }
-        let ray = spawn(sh.p, sh.ng, dir, self.offset_floor);
         self.follow(at, RayKind::Reflection, ray, w, at.stack);
     }
 
@@ -715,7 +720,8 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
             // mirror it across the geometric tangent plane.
             dir = (dir - 2.0 * dir.dot(ng) * ng).normalize();
         }
-        self.continue_with(albedo, sh, dir, at);
+        let ray = spawn(sh.p, sh.ng, dir, self.offset_floor);
+        self.continue_with(albedo, ray, at);
         direct
     }
 
@@ -742,7 +748,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
                 optics::fresnel_complex(cos_i as f64, eta_i.eta(l), eta_t.eta(l)).r as f32
             }))
         };
-        let dir = reflect_off(-ray.dir, sh);
+        let next = reflect_off(ray.dir, sh, self.offset_floor);
         let mut w = r * self.albedo(material.ks) * self.active;
         if at.depth >= self.split {
             // Roulette: continue with p = mean(R), weight R/p.
@@ -752,8 +758,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
             }
             w /= p;
         }
-        let ray = spawn(sh.p, sh.ng, dir, self.offset_floor);
-        self.follow(at, RayKind::Reflection, ray, w, at.stack);
+        self.follow(at, RayKind::Reflection, next, w, at.stack);
     }
 
     /// A dielectric interface: Fresnel reflection and refraction between the media on its
