@@ -264,6 +264,7 @@ pub fn render<T: Traverse>(
         strata: ((settings.spp as f64).sqrt() as u32).max(1),
         offset_floor,
         rgb_media: &rgb_media,
+        travelled: path::travelled_media(scene),
         lane_table,
         media_table,
     };
@@ -316,6 +317,8 @@ struct Context<'a, T: Traverse> {
     strata: u32,
     offset_floor: f32,
     rgb_media: &'a [MediumSample],
+    /// Per medium: whether a path can travel in it ([`path::travelled_media`]).
+    travelled: Vec<bool>,
     /// Spectral mode: the spectra at the paths' wavelengths.
     lane_table: Option<&'static LaneTable>,
     /// Spectral mode: the media tabulated for fast evaluation at a path's wavelengths.
@@ -349,8 +352,8 @@ impl<T: Traverse> Context<'_, T> {
                 refracted: Vec::with_capacity(m),
                 refracted_rays: Vec::with_capacity(m),
                 media: match &self.media_table {
-                    Some(table) => PathMedia::lazy(table),
-                    None => PathMedia::fixed(self.rgb_media),
+                    Some(table) => PathMedia::lazy(table, &self.travelled),
+                    None => PathMedia::fixed(self.rgb_media, &self.travelled),
                 },
                 rngs: Vec::with_capacity(m),
                 radiance: Vec::with_capacity(m),

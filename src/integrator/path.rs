@@ -169,6 +169,8 @@ pub struct MediaTable {
     first: Vec<MediumSample>,
     /// Per medium: whether its real index varies with wavelength (dispersion).
     dispersive: Vec<bool>,
+    /// Per medium: whether it absorbs (σa > 0) at some wavelength.
+    absorbing: Vec<bool>,
 }
 
 impl MediaTable {
@@ -178,6 +180,7 @@ impl MediaTable {
         let mut rows = Vec::with_capacity(media.len());
         let mut first = Vec::with_capacity(media.len());
         let mut dispersive = Vec::with_capacity(media.len());
+        let mut absorbing = Vec::with_capacity(media.len());
         for m in media {
             let at = |e: usize, end: bool| {
                 let l = LaneSample::interval_lambda(e, end).to_array();
@@ -194,6 +197,7 @@ impl MediaTable {
             let equal = |t: &MediumSample| t.n == s.n && t.k == s.k && t.sigma_a == s.sigma_a;
             let constant = uniform && ends.iter().all(|(a, b)| equal(a) && equal(b));
             dispersive.push(ends.iter().any(|(a, b)| a.dispersive || b.dispersive));
+            absorbing.push(ends.iter().any(|(a, b)| a.absorbing || b.absorbing));
             first.push(first_sample);
             rows.push(if constant {
                 Vec::new()
@@ -216,6 +220,7 @@ impl MediaTable {
             rows,
             first,
             dispersive,
+            absorbing,
         }
     }
 
@@ -242,6 +247,29 @@ impl MediaTable {
     }
 }
 
+/// Per medium of [`Scene::media`]: whether a path can travel in it — air, and the media on
+/// either side of a dielectric (a path enters a medium only by refraction). A metal's inside
+/// gives its index to Fresnel's equations but no path is ever in it.
+pub fn travelled_media(scene: &Scene) -> Vec<bool> {
+    let mut travelled = vec![false; scene.media.len()];
+    if let Some(air) = travelled.get_mut(AIR as usize) {
+        *air = true;
+    }
+    for m in &scene.materials {
+        if matches!(
+            m.surface,
+            Surface::Dielectric | Surface::AbsorbingDielectric
+        ) {
+            for id in [m.inside, m.outside] {
+                if let Some(t) = travelled.get_mut(id as usize) {
+                    *t = true;
+                }
+            }
+        }
+    }
+    travelled
+}
+
 /// The scene's media at the wavelengths of the path being traced, evaluated when the path first
 /// needs them: a camera ray that misses everything evaluates none, and one that hits a gold
 /// bunny evaluates air and gold only. Owned per tile, reused for every path of it (no
@@ -255,29 +283,37 @@ pub struct PathMedia<'a> {
     sample: LaneSample,
     evaluated: Vec<u32>,
     epoch: u32,
+    /// Whether a path can travel in a medium that absorbs at some wavelength: if not, no
+    /// segment needs its medium looked up for Beer–Lambert.
+    absorbing: bool,
 }
 
 impl<'a> PathMedia<'a> {
-    /// Media fixed for the whole render (RGB mode).
-    pub fn fixed(samples: &[MediumSample]) -> Self {
+    /// Media fixed for the whole render (RGB mode); `travelled` as [`travelled_media`] gives it.
+    pub fn fixed(samples: &[MediumSample], travelled: &[bool]) -> Self {
         PathMedia {
             samples: samples.to_vec(),
             table: None,
             sample: LaneSample::default(),
             evaluated: Vec::new(),
             epoch: 0,
+            absorbing: samples
+                .iter()
+                .zip(travelled)
+                .any(|(m, &t)| t && m.absorbing),
         }
     }
 
     /// Media evaluated from `table` per path (spectral mode); the wavelength-independent ones
-    /// are evaluated here, once.
-    pub fn lazy(table: &'a MediaTable) -> Self {
+    /// are evaluated here, once. `travelled` as [`travelled_media`] gives it.
+    pub fn lazy(table: &'a MediaTable, travelled: &[bool]) -> Self {
         PathMedia {
             samples: table.first.clone(),
             table: Some(table),
             sample: LaneSample::default(),
             evaluated: vec![u32::MAX; table.first.len()],
             epoch: 0,
+            absorbing: table.absorbing.iter().zip(travelled).any(|(&a, &t)| t && a),
         }
     }
 
@@ -291,6 +327,12 @@ impl<'a> PathMedia<'a> {
             self.evaluated.fill(u32::MAX);
             self.epoch = 0;
         }
+    }
+
+    /// Whether medium `id` absorbs at the current path's wavelengths (σa > 0 in some lane).
+    #[inline(always)]
+    pub fn absorbs(&mut self, id: u16) -> bool {
+        self.absorbing && self.get(id).absorbing
     }
 
     /// Medium `id` at the current path's wavelengths.
@@ -575,7 +617,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         let Some(h) = hit else {
             // Escaping to the environment (the most common segment, kept short): through an
             // absorbing medium nothing arrives.
-            if !self.media.get(seg.stack.current()).absorbing {
+            if !self.media.absorbs(seg.stack.current()) {
                 self.out.escapes.push(Escape {
                     path: seg.path,
                     weight: seg.weight * self.paths.active[k],
@@ -599,12 +641,9 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
     fn vertex(&mut self, seg: &Segment, ray: &Ray, h: Hit) -> Vec4 {
         let (depth, stack) = (seg.depth, seg.stack);
         let mut beta = seg.weight;
-        let (absorbing, sigma_a) = {
-            let m = self.media.get(stack.current());
-            (m.absorbing, m.sigma_a)
-        };
         let sh = self.scene.shading(ray, &h);
-        if absorbing {
+        if self.media.absorbs(stack.current()) {
+            let sigma_a = self.media.get(stack.current()).sigma_a;
             // Beer–Lambert over the segment just travelled: Tr = exp(−σa d).
             let d = h.t * ray.dir.length();
             let tr = Vec4::from_array(
@@ -936,5 +975,45 @@ mod tests {
         }
         assert!(table.sample(2, &LaneSample::new(0.3)).dispersive);
         assert!(!table.sample(4, &LaneSample::new(0.3)).dispersive);
+    }
+
+    /// A scene of a gold sphere and a glass sphere, optionally with the wine inside the glass.
+    fn gold_and_glass(wine: bool) -> Scene {
+        let mut text = String::from(
+            "[background]\ncolor = [1, 1, 1]\n\
+             [[material]]\nname = \"gold\"\nillum = 11\nks = [1, 1, 1]\n\
+             [[sphere]]\ncenter = [-2, 0, 0]\nradius = 1\nmaterial = \"gold\"\n\
+             [[sphere]]\ncenter = [2, 0, 0]\nradius = 1\nmaterial = \"glass\"\n",
+        );
+        if wine {
+            text += "[[sphere]]\ncenter = [2, 0, 0]\nradius = 0.9\nmaterial = \"glass_to_MerlotWine\"\n";
+        }
+        let path = std::path::Path::new("t.toml");
+        let file = crate::scene::file::SceneFile::parse(&text, path).unwrap();
+        Scene::build(&file, std::path::Path::new("."), path).unwrap()
+    }
+
+    /// Paths travel in air and on both sides of dielectrics, never inside a metal: the gold's
+    /// absorption (its k) does not make segments look their medium up, the wine's does.
+    #[test]
+    fn only_travelled_media_make_segments_absorb() {
+        for wine in [false, true] {
+            let scene = gold_and_glass(wine);
+            let travelled = travelled_media(&scene);
+            let id = |name: &str| scene.media.iter().position(|m| m.name == name).unwrap();
+            assert!(travelled[AIR as usize] && travelled[id("glass")]);
+            assert!(!travelled[id("gold")]);
+            let wine_id = scene.media.iter().position(|m| m.name == "MerlotWine");
+            assert_eq!(wine_id.map(|w| travelled[w]), wine.then_some(true));
+            let rgb: Vec<MediumSample> = scene
+                .media
+                .iter()
+                .map(|m| MediumSample::new(m, super::super::RGB_LANE_WAVELENGTHS, scene.unit_m))
+                .collect();
+            assert!(rgb[id("gold")].absorbing);
+            let table = MediaTable::new(&scene.media, scene.unit_m);
+            assert_eq!(PathMedia::fixed(&rgb, &travelled).absorbing, wine);
+            assert_eq!(PathMedia::lazy(&table, &travelled).absorbing, wine);
+        }
     }
 }
