@@ -485,7 +485,7 @@ pub fn spawn(p: Vec3, ng: Vec3, dir: Vec3, floor: f32) -> Ray {
 #[inline]
 fn reflect_off(d: Vec3, sh: &SurfaceHit, floor: f32) -> Ray {
     let d = Vec3A::from(d);
-    let (ng, ns) = (Vec3A::from(sh.ng), Vec3A::from(sh.ns));
+    let (ng, ns) = (sh.ng, sh.ns);
     let d_ng = d.dot(ng);
     let (ng, cos_ng) = if d_ng < 0.0 { (ng, -d_ng) } else { (-ng, d_ng) };
     let r = optics::reflect_arriving(d, ns, -d.dot(ns));
@@ -494,7 +494,7 @@ fn reflect_off(d: Vec3, sh: &SurfaceHit, floor: f32) -> Ray {
     } else {
         optics::reflect_arriving(d, ng, cos_ng)
     };
-    let origin = Vec3A::from(sh.p) + spawn_offset(sh.p, floor) * ng;
+    let origin = sh.p + spawn_offset(sh.p.into(), floor) * ng;
     Ray::new(origin.into(), dir.into())
 }
 
@@ -731,19 +731,16 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
     /// adds, and one cosine-weighted bounce.
     fn diffuse(&mut self, ray: &Ray, sh: &SurfaceHit, kd: Vec3, at: Arrival) -> Vec4 {
         // Shade on the side the ray arrives from.
-        let n = if sh.ns.dot(ray.dir) < 0.0 {
-            sh.ns
-        } else {
-            -sh.ns
-        };
-        let ng = if sh.ng.dot(n) < 0.0 { -sh.ng } else { sh.ng };
+        let (ns, ng) = (Vec3::from(sh.ns), Vec3::from(sh.ng));
+        let n = if ns.dot(ray.dir) < 0.0 { ns } else { -ns };
+        let ng = if ng.dot(n) < 0.0 { -ng } else { ng };
         let albedo = self.albedo(kd);
         let mut direct = Vec4::ZERO;
         if let Some(sun) = &self.scene.sun {
             let cos = n.dot(sun.direction);
             if cos > 0.0 && ng.dot(sun.direction) > 0.0 {
                 self.counts.shadow += 1;
-                let shadow = spawn(sh.p, ng, sun.direction, self.offset_floor);
+                let shadow = spawn(sh.p.into(), ng, sun.direction, self.offset_floor);
                 if !self.accel.occluded(&shadow) {
                     direct = albedo
                         * self.illuminant(sun.irradiance)
@@ -759,7 +756,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
             // mirror it across the geometric tangent plane.
             dir = (dir - 2.0 * dir.dot(ng) * ng).normalize();
         }
-        let ray = spawn(sh.p, sh.ng, dir, self.offset_floor);
+        let ray = spawn(sh.p.into(), sh.ng.into(), dir, self.offset_floor);
         self.continue_with(albedo, ray, at);
         direct
     }
@@ -776,7 +773,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
             let m = self.media.get(inside);
             (m.n, m.k)
         };
-        let cos_i = sh.ns.dot(ray.dir).abs().min(1.0);
+        let cos_i = sh.ns.dot(ray.dir.into()).abs().min(1.0);
         let r = if ki == Vec4::ZERO {
             // Seen from a non-absorbing medium (air): the real closed form, all lanes at once.
             optics::fresnel_conductor(cos_i, nt / ni, kt / ni)
@@ -809,7 +806,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         let material = &self.scene.materials[sh.material as usize];
         // In SIMD registers; the ray arrives along d (wo = −d).
         let d = Vec3A::from(ray.dir);
-        let (ng, ns) = (Vec3A::from(sh.ng), Vec3A::from(sh.ns));
+        let (ng, ns) = (sh.ng, sh.ns);
         let (d_ng, d_ns) = (d.dot(ng), d.dot(ns));
         let entering = d_ng < 0.0;
         let from = stack.current();
@@ -869,8 +866,8 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         let scale = optics::radiance_scale_on_transmission_lanes(ni_lanes, nt_lanes);
         // The reflection leaves on the incident side of the geometric surface, the refraction
         // on the other (as the normal was chosen to make them).
-        let pos = Vec3A::from(sh.p);
-        let off = spawn_offset(sh.p, self.offset_floor) * ng;
+        let pos = sh.p;
+        let off = spawn_offset(sh.p.into(), self.offset_floor) * ng;
         let reflected_ray = || Ray::new((pos + off).into(), reflected_dir.into());
         let refracted_ray = |t: Vec3A| Ray::new((pos - off).into(), t.into());
         if depth < self.split {

@@ -234,13 +234,14 @@ pub struct Sun {
 /// The backend-independent shading record of a hit.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SurfaceHit {
-    /// Hit position.
-    pub p: Vec3,
+    /// Hit position. (The vectors are `Vec3A`, in SIMD registers, as shading computes with
+    /// them.)
+    pub p: Vec3A,
     /// Unit geometric normal (for meshes from the winding `(p1 − p0) × (p2 − p0)`, for spheres
     /// pointing outwards).
-    pub ng: Vec3,
+    pub ng: Vec3A,
     /// Unit shading normal (interpolated vertex normals; equal to `ng` for flat shading).
-    pub ns: Vec3,
+    pub ns: Vec3A,
     pub material: u32,
     /// Distance along the ray.
     pub t: f32,
@@ -625,9 +626,9 @@ impl Scene {
                     }
                 };
                 SurfaceHit {
-                    p: p.into(),
-                    ng: ng.into(),
-                    ns: ns.into(),
+                    p,
+                    ng,
+                    ns,
                     material: m.material_ids[hit.prim_id as usize],
                     t: hit.t,
                 }
@@ -636,9 +637,9 @@ impl Scene {
                 let n = (ray.at(hit.t) - s.center).normalize_or_zero();
                 let p = s.center + s.radius * n;
                 SurfaceHit {
-                    p,
-                    ng: n,
-                    ns: n,
+                    p: p.into(),
+                    ng: n.into(),
+                    ns: n.into(),
                     material: s.material,
                     t: hit.t,
                 }
