@@ -190,7 +190,7 @@ fn record(scene: &Scene, accel: &Accel) -> RayLog {
         let rec = Recorder { inner: a, log: Mutex::new(RayLog::default()) };
         let out = pool(1).install(|| render_with(scene, &rec));
         let log = rec.log.into_inner().unwrap();
-        assert_eq!(log.total(), out.rays.total(), "the recorder saw every ray");
+        assert_eq!(log.total(), out.rays.traced(), "the recorder saw every ray traced");
         log
     })
 }
@@ -277,7 +277,7 @@ fn criterion_benches(c: &mut Criterion) {
             .warm_up_time(Duration::from_secs(1))
             .throughput(Throughput::Elements(rays));
         g.bench_function(BenchmarkId::new(&id, format!("t{threads}")), |b| {
-            b.iter(|| p.install(|| render(scene, accel)).rays.total())
+            b.iter(|| p.install(|| render(scene, accel)).rays.traced())
         });
         g.finish();
         let mut g = c.benchmark_group("traverse");
@@ -314,7 +314,7 @@ fn ratio_report(out: &Path) {
             let t0 = Instant::now();
             let o = p.install(|| render(scene, accel));
             tr.push(t0.elapsed().as_secs_f64());
-            assert_eq!(o.rays.total(), rays, "renders are deterministic");
+            assert_eq!(o.rays.traced(), rays, "renders are deterministic");
             let t0 = Instant::now();
             std::hint::black_box(p.install(|| replay(log, accel)));
             tt.push(t0.elapsed().as_secs_f64());

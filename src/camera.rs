@@ -168,6 +168,97 @@ impl RayGen {
     pub fn forward(&self) -> Vec3 {
         self.forward
     }
+
+    /// Where on the film `bounds` can be seen: a rectangle of film positions (pixels, as
+    /// [`ray`](Self::ray) takes them) outside which no ray of this camera meets the box, or
+    /// `None` where that cannot be bounded (a corner of the box is not in front of the eye).
+    ///
+    /// A ray through film position (x, y) has a direction along `corner + x·dx + y·dy`, whose
+    /// component along the viewing direction is 1 (`dx`, `dy` are perpendicular to it and to each
+    /// other). A point p in front of the eye, v = p − eye, is therefore seen at
+    /// **x = (v/(v·f) − corner)·dx / |dx|², y = (v/(v·f) − corner)·dy / |dy|²**. The box is
+    /// convex and in front of the eye, so its image lies within the bounding rectangle of its
+    /// eight corners' images; the box is first widened by 10⁻⁴ of its size and the rectangle by
+    /// one pixel, far more than the rounding of either projection. An empty box gives an empty
+    /// rectangle: no ray meets it.
+    pub fn film_bounds(&self, bounds: &Bounds) -> Option<FilmRect> {
+        if bounds.is_empty() {
+            return Some(FilmRect::EMPTY);
+        }
+        let margin = 1e-4 * bounds.diagonal().max_element()
+            + 1e-6 * bounds.max.abs().max(bounds.min.abs()).max_element();
+        let (lo, hi) = (bounds.min - margin, bounds.max + margin);
+        let (dx2, dy2) = (self.dx.length_squared(), self.dy.length_squared());
+        let mut rect = FilmRect::EMPTY;
+        for i in 0..8 {
+            let pick = |bit: usize, a: f32, b: f32| if i & bit == 0 { a } else { b };
+            let p = Vec3::new(
+                pick(1, lo.x, hi.x),
+                pick(2, lo.y, hi.y),
+                pick(4, lo.z, hi.z),
+            );
+            let v = p - self.origin;
+            let depth = v.dot(self.forward);
+            let in_front = depth.is_finite() && depth > 1e-6 * v.length();
+            if !in_front {
+                return None;
+            }
+            let rel = v / depth - self.corner;
+            let (x, y) = (rel.dot(self.dx) / dx2, rel.dot(self.dy) / dy2);
+            if !(x.is_finite() && y.is_finite()) {
+                return None;
+            }
+            rect = rect.including(x, y);
+        }
+        Some(rect.widened(1.0))
+    }
+}
+
+/// A rectangle of film positions (pixels; x to the right, y down), `x0 ≤ x ≤ x1`,
+/// `y0 ≤ y ≤ y1`; empty if `x0 > x1`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FilmRect {
+    pub x0: f32,
+    pub y0: f32,
+    pub x1: f32,
+    pub y1: f32,
+}
+
+impl FilmRect {
+    /// The rectangle that contains nothing.
+    pub const EMPTY: FilmRect = FilmRect {
+        x0: f32::INFINITY,
+        y0: f32::INFINITY,
+        x1: f32::NEG_INFINITY,
+        y1: f32::NEG_INFINITY,
+    };
+
+    fn including(self, x: f32, y: f32) -> FilmRect {
+        FilmRect {
+            x0: self.x0.min(x),
+            y0: self.y0.min(y),
+            x1: self.x1.max(x),
+            y1: self.y1.max(y),
+        }
+    }
+
+    fn widened(self, by: f32) -> FilmRect {
+        FilmRect {
+            x0: self.x0 - by,
+            y0: self.y0 - by,
+            x1: self.x1 + by,
+            y1: self.y1 + by,
+        }
+    }
+
+    /// Whether it meets the rectangle of pixels `x0..=x1` × `y0..=y1` (each pixel the unit
+    /// square of film positions from its top-left corner).
+    pub fn meets_pixels(&self, x0: u32, y0: u32, x1: u32, y1: u32) -> bool {
+        self.x0 <= (x1 + 1) as f32
+            && x0 as f32 <= self.x1
+            && self.y0 <= (y1 + 1) as f32
+            && y0 as f32 <= self.y1
+    }
 }
 
 #[cfg(test)]
@@ -230,5 +321,106 @@ mod tests {
         let half = (r / d).asin().to_degrees();
         assert!(half < 20.0 && half > 18.5, "{half}");
         assert!(cam.validate().is_ok());
+    }
+
+    /// Whether the ray meets the box (slab test).
+    fn meets(ray: &Ray, b: &Bounds) -> bool {
+        let inv = ray.dir.recip();
+        let (t0, t1) = ((b.min - ray.origin) * inv, (b.max - ray.origin) * inv);
+        let (near, far) = (t0.min(t1).max_element(), t0.max(t1).min_element());
+        far >= near.max(0.0)
+    }
+
+    /// Every ray that meets the box passes through the film rectangle `film_bounds` gives; the
+    /// rectangle is tight (within a few pixels of the film positions of the rays that meet it);
+    /// boxes reaching behind the eye give `None`, an empty box an empty rectangle.
+    #[test]
+    fn film_bounds_hold_every_ray_that_meets_the_box() {
+        let mut rng = crate::rng::Rng::new(7, 1);
+        let (w, h) = (160u32, 120u32);
+        let mut bounded = 0;
+        for case in 0..200 {
+            let mut u = || rng.uniform();
+            let c = Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5) * 2.0;
+            let half = Vec3::new(u(), u(), u()) * 0.8 + Vec3::splat(0.05);
+            let b = Bounds {
+                min: c - half,
+                max: c + half,
+            };
+            let cam = Camera {
+                origin: Vec3::new(u() - 0.5, u() - 0.5, 2.0 + 4.0 * u())
+                    * if case % 7 == 0 { 0.3 } else { 1.0 },
+                target: Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5),
+                up: Vec3::Y,
+                fov_deg: 20.0 + 100.0 * u(),
+            };
+            let g = cam.rays(w, h);
+            let Some(r) = g.film_bounds(&b) else {
+                // Only when some corner is not in front of the eye.
+                let f = g.forward();
+                let behind = (0..8).any(|i| {
+                    let p = Vec3::new(
+                        if i & 1 == 0 { b.min.x } else { b.max.x },
+                        if i & 2 == 0 { b.min.y } else { b.max.y },
+                        if i & 4 == 0 { b.min.z } else { b.max.z },
+                    );
+                    (p - cam.origin).dot(f) <= 0.01
+                });
+                assert!(behind, "case {case}: unbounded with the box in front");
+                continue;
+            };
+            bounded += 1;
+            let mut seen = FilmRect::EMPTY;
+            // Film positions anywhere, and densely (≈ 4 a pixel) within the rectangle.
+            let (cx0, cy0) = (r.x0.clamp(0.0, w as f32), r.y0.clamp(0.0, h as f32));
+            let (cw, ch) = (
+                r.x1.clamp(0.0, w as f32) - cx0,
+                r.y1.clamp(0.0, h as f32) - cy0,
+            );
+            let dense = (4.0 * cw * ch) as usize;
+            for k in 0..4000 + dense {
+                let (x, y) = if k < 4000 {
+                    (rng.uniform() * w as f32, rng.uniform() * h as f32)
+                } else {
+                    (cx0 + rng.uniform() * cw, cy0 + rng.uniform() * ch)
+                };
+                if meets(&g.ray(x, y), &b) {
+                    assert!(
+                        r.x0 <= x && x <= r.x1 && r.y0 <= y && y <= r.y1,
+                        "case {case}: ({x}, {y}) outside {r:?}"
+                    );
+                    seen = seen.including(x, y);
+                }
+            }
+            // Tight: the rectangle is the box's image, give or take the margins (the one-pixel
+            // widening and the sampling), where that image is inside the film.
+            if seen.x0 <= seen.x1
+                && seen.x0 > 4.0
+                && seen.x1 < w as f32 - 4.0
+                && seen.y0 > 4.0
+                && seen.y1 < h as f32 - 4.0
+            {
+                let slack = (seen.x0 - r.x0)
+                    .max(r.x1 - seen.x1)
+                    .max(seen.y0 - r.y0)
+                    .max(r.y1 - seen.y1);
+                assert!(slack < 2.5, "case {case}: {r:?} around {seen:?}");
+            }
+        }
+        assert!(bounded > 100, "{bounded} of 200 cases bounded");
+        let g = Camera {
+            origin: Vec3::ZERO,
+            target: Vec3::NEG_Z,
+            up: Vec3::Y,
+            fov_deg: 40.0,
+        }
+        .rays(w, h);
+        let around_eye = Bounds {
+            min: Vec3::splat(-1.0),
+            max: Vec3::splat(1.0),
+        };
+        assert_eq!(g.film_bounds(&around_eye), None);
+        let empty = g.film_bounds(&Bounds::EMPTY).unwrap();
+        assert!(!empty.meets_pixels(0, 0, w - 1, h - 1));
     }
 }

@@ -15,6 +15,7 @@
 pub mod path;
 
 use crate::accel::{Hit, Ray, Traverse};
+use crate::camera::FilmRect;
 use crate::film::{Film, ShiftedSums, Welford, Welford3};
 use crate::rng::Rng;
 use crate::scene::{Mode, RenderSettings, Scene};
@@ -36,6 +37,10 @@ pub const TILE: u32 = 16;
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 pub struct RayCounts {
     pub camera: u64,
+    /// Of the camera rays, those of pixels where the scene's bounding box is not in view
+    /// ([`RayGen::film_bounds`](crate::camera::RayGen::film_bounds)): they miss everything,
+    /// known without a traversal.
+    pub camera_out_of_view: u64,
     pub reflection: u64,
     pub refraction: u64,
     pub shadow: u64,
@@ -44,11 +49,18 @@ pub struct RayCounts {
 }
 
 impl RayCounts {
+    /// Every ray of the render, the camera rays out of view included.
     pub fn total(&self) -> u64 {
         self.camera + self.reflection + self.refraction + self.shadow
     }
+
+    /// The rays the backend traced: [`total`](Self::total) without the camera rays out of view.
+    pub fn traced(&self) -> u64 {
+        self.total() - self.camera_out_of_view
+    }
     fn add(&mut self, o: &RayCounts) {
         self.camera += o.camera;
+        self.camera_out_of_view += o.camera_out_of_view;
         self.reflection += o.reflection;
         self.refraction += o.refraction;
         self.shadow += o.shadow;
@@ -244,7 +256,10 @@ pub fn render<T: Traverse>(
         Mode::Spectral => Some(MediaTable::new(&scene.media, scene.unit_m)),
         Mode::Rgb => None,
     };
-    let offset_floor = 1e-6 * scene.bounds().radius().max(1e-3);
+    let bounds = scene.bounds();
+    let offset_floor = 1e-6 * bounds.radius().max(1e-3);
+    let raygen = scene.camera.rays(settings.width, settings.height);
+    let in_view = raygen.film_bounds(&bounds);
     let start = Instant::now();
     let (w, h) = (settings.width, settings.height);
     // Every tile writes its rows of the film, so that every pass merges its samples in
@@ -260,7 +275,8 @@ pub fn render<T: Traverse>(
         scene,
         accel,
         settings,
-        raygen: scene.camera.rays(w, h),
+        raygen,
+        in_view,
         strata: ((settings.spp as f64).sqrt() as u32).max(1),
         offset_floor,
         rgb_media: &rgb_media,
@@ -314,6 +330,12 @@ struct Context<'a, T: Traverse> {
     accel: &'a T,
     settings: &'a RenderSettings,
     raygen: crate::camera::RayGen,
+    /// Where on the film the scene's bounding box can be seen ([`RayGen::film_bounds`]): the
+    /// camera rays of a batch of pixels outside it miss everything, without a traversal.
+    /// `None`: not bounded (the eye is inside or beside the box); every batch is traced.
+    ///
+    /// [`RayGen::film_bounds`]: crate::camera::RayGen::film_bounds
+    in_view: Option<FilmRect>,
     strata: u32,
     offset_floor: f32,
     rgb_media: &'a [MediumSample],
@@ -465,8 +487,13 @@ impl<T: Traverse> Context<'_, T> {
             }
             let hits = &mut batch.hits[..len];
             if std::mem::take(&mut camera) {
-                // The samples of neighbouring pixels: coherent without a test.
-                self.accel.intersect_coherent(&batch.rays, hits);
+                if self.batch_in_view(pixels) {
+                    // The samples of neighbouring pixels: coherent without a test.
+                    self.accel.intersect_coherent(&batch.rays, hits);
+                } else {
+                    hits.fill(None);
+                    counts.camera_out_of_view += len as u64;
+                }
             } else {
                 self.accel.intersect_many(&batch.rays, hits);
             }
@@ -481,6 +508,20 @@ impl<T: Traverse> Context<'_, T> {
             batch.reflected_rays.clear();
         }
         self.add_escapes(batch);
+    }
+
+    /// Whether the camera rays of `pixels` may meet the scene's bounding box (see
+    /// [`Context::in_view`]).
+    #[inline]
+    fn batch_in_view(&self, pixels: &[(u32, u32)]) -> bool {
+        let Some(rect) = &self.in_view else {
+            return true;
+        };
+        let (mut x0, mut y0, mut x1, mut y1) = (u32::MAX, u32::MAX, 0, 0);
+        for &(x, y) in pixels {
+            (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
+        }
+        rect.meets_pixels(x0, y0, x1, y1)
     }
 
     /// Starts the batch's paths: per path its random numbers, wavelengths (spectral mode),
