@@ -37,7 +37,10 @@ fn out_of_view_pixels_show_the_background(backend: Backend) {
         assert_eq!(at(x, y), glam::Vec3::ONE, "({x}, {y})");
     }
     let centre = at(32, 32);
-    assert!(centre.x > 2.0 * centre.y, "the red sphere at the centre: {centre}");
+    assert!(
+        centre.x > 2.0 * centre.y,
+        "the red sphere at the centre: {centre}"
+    );
 }
 
 /// With the eye inside the scene's box (here above a large floor) nothing is out of view.
