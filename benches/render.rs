@@ -6,7 +6,8 @@
 //!   outside the timing). Throughput is reported in rays (criterion's "elem/s" = rays/s).
 //! * `traverse/...`: the exact rays that render traced — recorded once by wrapping the backend in
 //!   a [`Traverse`] that logs every call — replayed through Embree alone: the path tracer's
-//!   waves (camera rays, then each bounce's rays) in the same batches and calls
+//!   waves (the camera rays traced — not those of batches out of the scene's view, which the
+//!   render answers without a traversal —, then each bounce's rays) in the same batches and calls
 //!   (`intersect_coherent` for the camera rays: packets; `intersect_many` for the others:
 //!   packets where coherent), any single rays (`intersect`) and the shadow rays (`occluded`)
 //!   one by one, on the same number of threads. This is the

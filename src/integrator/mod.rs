@@ -231,8 +231,9 @@ struct Batch<'m> {
 /// [`TILE`]² tiles in parallel. Within a tile the pass's paths are traced as a wavefront
 /// (see [`path`]): the camera rays of all its pixel samples, pixel-major, as one wave, then
 /// the rays they spawned, wave after wave, each wave with one call of the backend — the camera
-/// rays with [`Traverse::intersect_coherent`] (packets of 16 on Embree), the others with
-/// [`Traverse::intersect_many`] (packets where the samples of one pixel that took the same
+/// rays with [`Traverse::intersect_coherent`] (packets of 16 on Embree; none at all for a batch
+/// of pixels where the scene's bounding box is out of view, whose camera rays miss), the others
+/// with [`Traverse::intersect_many`] (packets where the samples of one pixel that took the same
 /// turns travel alike); at the end the rays that escaped to the environment are
 /// looked up together
 /// ([`crate::environment::Environment::radiance_many`]). Every pixel sample draws
