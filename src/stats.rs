@@ -34,7 +34,10 @@ pub struct RenderStats {
     /// Seconds spent rendering.
     pub render_seconds: f64,
     pub rays: RayCounts,
+    /// Every ray of the render, the camera rays answered out of view included
+    /// ([`RayCounts::total`]; [`RayCounts::traced`] leaves those out).
     pub total_rays: u64,
+    /// `total_rays` per second of render time, in millions.
     pub mrays_per_second: f64,
     /// Mean over pixels of the variance of the pixel's luminance estimate (s²/n).
     pub mean_variance: f64,
@@ -52,7 +55,7 @@ impl RenderStats {
     /// The one-line summary printed at the end of a render.
     pub fn summary(&self) -> String {
         format!(
-            "{} {}x{} {} spp {} {}, {} thread{}: load {:.2} s, build {:.3} s, render {:.2} s, {} rays ({:.2} Mrays/s), mean variance {:.3e}, efficiency {:.3e}, {} non-finite samples{}",
+            "{} {}x{} {} spp {} {}, {} thread{}: load {:.2} s, build {:.3} s, render {:.2} s, {} rays ({} traced; {:.2} Mrays/s), mean variance {:.3e}, efficiency {:.3e}, {} non-finite samples{}",
             self.output,
             self.width,
             self.height,
@@ -65,6 +68,7 @@ impl RenderStats {
             self.build_seconds,
             self.render_seconds,
             self.total_rays,
+            self.rays.traced(),
             self.mrays_per_second,
             self.mean_variance,
             self.efficiency,
