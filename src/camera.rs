@@ -1,6 +1,6 @@
 //! The pinhole camera.
 
-use crate::accel::Ray;
+use crate::accel::{Ray, Shape};
 use glam::{Vec3, Vec4};
 
 /// A pinhole camera: eye position, look-at target, up vector and vertical field of view.
@@ -169,18 +169,35 @@ impl RayGen {
         self.forward
     }
 
-    /// Where on the film `bounds` can be seen: a rectangle of film positions (pixels, as
-    /// [`ray`](Self::ray) takes them) outside which no ray of this camera meets the box, or
-    /// `None` where that cannot be bounded (a corner of the box is not in front of the eye).
+    /// Where on the film the point `p` is seen — the film position (pixels, as
+    /// [`ray`](Self::ray) takes them) of the ray towards it —, or `None` if it is not in front
+    /// of the eye.
     ///
     /// A ray through film position (x, y) has a direction along `corner + x·dx + y·dy`, whose
     /// component along the viewing direction is 1 (`dx`, `dy` are perpendicular to it and to each
-    /// other). A point p in front of the eye, v = p − eye, is therefore seen at
-    /// **x = (v/(v·f) − corner)·dx / |dx|², y = (v/(v·f) − corner)·dy / |dy|²**. The box is
-    /// convex and in front of the eye, so its image lies within the bounding rectangle of its
-    /// eight corners' images; the box is first widened by 10⁻⁴ of its size and the rectangle by
-    /// one pixel, far more than the rounding of either projection. An empty box gives an empty
-    /// rectangle: no ray meets it.
+    /// other). With v = p − eye and f the viewing direction, therefore
+    /// **x = (v/(v·f) − corner)·dx / |dx|², y = (v/(v·f) − corner)·dy / |dy|²**.
+    pub fn film_position(&self, p: Vec3) -> Option<(f32, f32)> {
+        let v = p - self.origin;
+        let depth = v.dot(self.forward);
+        let in_front = depth.is_finite() && depth > 1e-6 * v.length();
+        if !in_front {
+            return None;
+        }
+        let rel = v / depth - self.corner;
+        let x = rel.dot(self.dx) / self.dx.length_squared();
+        let y = rel.dot(self.dy) / self.dy.length_squared();
+        (x.is_finite() && y.is_finite()).then_some((x, y))
+    }
+
+    /// Where on the film `bounds` can be seen: a rectangle of film positions outside which no
+    /// ray of this camera meets the box, or `None` where that cannot be bounded (a corner of the
+    /// box is not in front of the eye).
+    ///
+    /// The box is convex and in front of the eye, so its image lies within the bounding
+    /// rectangle of its eight corners' images ([`film_position`](Self::film_position)); the box
+    /// is first widened by 10⁻⁴ of its size and the rectangle by one pixel, far more than the
+    /// rounding of either projection. An empty box gives an empty rectangle: no ray meets it.
     pub fn film_bounds(&self, bounds: &Bounds) -> Option<FilmRect> {
         if bounds.is_empty() {
             return Some(FilmRect::EMPTY);
@@ -188,7 +205,6 @@ impl RayGen {
         let margin = 1e-4 * bounds.diagonal().max_element()
             + 1e-6 * bounds.max.abs().max(bounds.min.abs()).max_element();
         let (lo, hi) = (bounds.min - margin, bounds.max + margin);
-        let (dx2, dy2) = (self.dx.length_squared(), self.dy.length_squared());
         let mut rect = FilmRect::EMPTY;
         for i in 0..8 {
             let pick = |bit: usize, a: f32, b: f32| if i & bit == 0 { a } else { b };
@@ -197,20 +213,182 @@ impl RayGen {
                 pick(2, lo.y, hi.y),
                 pick(4, lo.z, hi.z),
             );
-            let v = p - self.origin;
-            let depth = v.dot(self.forward);
-            let in_front = depth.is_finite() && depth > 1e-6 * v.length();
-            if !in_front {
-                return None;
-            }
-            let rel = v / depth - self.corner;
-            let (x, y) = (rel.dot(self.dx) / dx2, rel.dot(self.dy) / dy2);
-            if !(x.is_finite() && y.is_finite()) {
-                return None;
-            }
+            let (x, y) = self.film_position(p)?;
             rect = rect.including(x, y);
         }
         Some(rect.widened(1.0))
+    }
+
+    /// The cells of a `width × height` film in which some of `shapes` may be seen
+    /// ([`FilmMask`]), or `None` where that cannot be bounded (a triangle's vertex or a
+    /// sphere's bounding box not in front of the eye).
+    ///
+    /// A triangle with its three vertices in front of the eye is seen within the bounding
+    /// rectangle of their images (the image of a convex piece in front of the eye is the convex
+    /// hull of its corners' images); each triangle's rectangle, widened by a pixel, marks the
+    /// cells it meets. A sphere marks those of its bounding box ([`film_bounds`](Self::film_bounds)).
+    /// Each vertex is projected once.
+    pub fn film_mask(&self, width: u32, height: u32, shapes: &[Shape<'_>]) -> Option<FilmMask> {
+        use rayon::prelude::*;
+        let mut mask = FilmMask::new(width, height);
+        // `film_position` in cell units for many points, its divisors once.
+        let cell = FilmMask::CELL as f32;
+        let sx = self.dx / (self.dx.length_squared() * cell);
+        let sy = self.dy / (self.dy.length_squared() * cell);
+        let margin = 1.0 / cell;
+        for shape in shapes {
+            match *shape {
+                Shape::Triangles { positions, indices } => {
+                    // Per vertex: the cells its image, widened by the margin, spans
+                    // (x₀, y₀, x₁, y₁; clamped to one cell beyond the film), or `None`.
+                    let (cols, rows) = (mask.cols as f32, mask.rows as f32);
+                    const BEHIND: [i32; 4] = [i32::MIN; 4];
+                    let cells: Vec<[i32; 4]> = positions
+                        .par_iter()
+                        .map(|&p| {
+                            let v = p - self.origin;
+                            let depth = v.dot(self.forward);
+                            let in_front =
+                                depth > 0.0 && depth * depth > 1e-12 * v.length_squared();
+                            let rel = v / depth - self.corner;
+                            let (x, y) = (rel.dot(sx), rel.dot(sy));
+                            if in_front && x.is_finite() && y.is_finite() {
+                                [
+                                    cell_floor(x - margin, cols),
+                                    cell_floor(y - margin, rows),
+                                    cell_floor(x + margin, cols),
+                                    cell_floor(y + margin, rows),
+                                ]
+                            } else {
+                                BEHIND
+                            }
+                        })
+                        .collect();
+                    if cells.contains(&BEHIND) {
+                        return None;
+                    }
+                    let n = cells.len();
+                    if indices.iter().flatten().any(|&i| i as usize >= n) {
+                        return None;
+                    }
+                    let part = indices
+                        .par_chunks(4096)
+                        .fold(
+                            || FilmMask::new(width, height),
+                            |mut m, tris| {
+                                for t in tris {
+                                    let [a, b, c] = t.map(|i| cells[i as usize]);
+                                    m.mark_cell_range(
+                                        a[0].min(b[0]).min(c[0]),
+                                        a[1].min(b[1]).min(c[1]),
+                                        a[2].max(b[2]).max(c[2]),
+                                        a[3].max(b[3]).max(c[3]),
+                                    );
+                                }
+                                m
+                            },
+                        )
+                        .reduce(|| FilmMask::new(width, height), FilmMask::union);
+                    mask = mask.union(part);
+                }
+                Shape::Sphere { center, radius } => {
+                    let r = Vec3::splat(radius);
+                    let bounds = Bounds {
+                        min: center - r,
+                        max: center + r,
+                    };
+                    mask.mark(self.film_bounds(&bounds)?);
+                }
+            }
+        }
+        Some(mask)
+    }
+}
+
+/// ⌊c⌋ for a cell coordinate, clamped to −1 ..= n first (truncation after a shift by one:
+/// baseline x86-64 has no floor instruction). A shifted value that rounds up can give the next
+/// cell over; the one-pixel margin the callers add is far wider than that rounding.
+#[inline]
+fn cell_floor(c: f32, n: f32) -> i32 {
+    (c.clamp(-1.0, n) + 1.0) as i32 - 1
+}
+
+/// Which cells of a film — squares of [`FilmMask::CELL`] pixels — shapes may be seen in: a ray
+/// through a film position in an unmarked cell misses them all ([`RayGen::film_mask`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FilmMask {
+    cols: usize,
+    rows: usize,
+    cells: Vec<bool>,
+}
+
+impl FilmMask {
+    /// The edge of a cell, in pixels.
+    pub const CELL: u32 = 4;
+
+    /// A film of `width × height` pixels with no cell marked.
+    pub fn new(width: u32, height: u32) -> FilmMask {
+        let (cols, rows) = (
+            width.div_ceil(Self::CELL) as usize,
+            height.div_ceil(Self::CELL) as usize,
+        );
+        FilmMask {
+            cols,
+            rows,
+            cells: vec![false; cols * rows],
+        }
+    }
+
+    /// Marks the cells `x0..=x1` × `y0..=y1` (indices, clipped to the film).
+    #[inline]
+    fn mark_cell_range(&mut self, x0: i32, y0: i32, x1: i32, y1: i32) {
+        let (cols, rows) = (self.cols as i32, self.rows as i32);
+        let (x0, y0, x1, y1) = (x0.max(0), y0.max(0), x1.min(cols - 1), y1.min(rows - 1));
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                self.cells[(y * cols + x) as usize] = true;
+            }
+        }
+    }
+
+    /// Marks every cell that meets the rectangle `rect` of film positions.
+    fn mark(&mut self, rect: FilmRect) {
+        let cell = Self::CELL as f32;
+        let meets = rect.x0 <= rect.x1 && rect.y0 <= rect.y1;
+        if !meets {
+            return;
+        }
+        let to_cell = |c: f32, n: usize| cell_floor(c / cell, n as f32);
+        self.mark_cell_range(
+            to_cell(rect.x0, self.cols),
+            to_cell(rect.y0, self.rows),
+            to_cell(rect.x1, self.cols),
+            to_cell(rect.y1, self.rows),
+        );
+    }
+
+    /// The cells marked in either.
+    fn union(mut self, other: FilmMask) -> FilmMask {
+        for (a, b) in self.cells.iter_mut().zip(other.cells) {
+            *a |= b;
+        }
+        self
+    }
+
+    /// Whether a marked cell meets the pixels `x0..=x1` × `y0..=y1` (each pixel the unit
+    /// square of film positions from its top-left corner).
+    pub fn meets_pixels(&self, x0: u32, y0: u32, x1: u32, y1: u32) -> bool {
+        let (c, n) = (Self::CELL, self.cols);
+        let cells =
+            |lo: u32, hi: u32, n: usize| ((lo / c) as usize).min(n)..((hi / c) as usize + 1).min(n);
+        let xs = cells(x0, x1, n);
+        cells(y0, y1, self.rows)
+            .any(|y| !xs.is_empty() && self.cells[y * n + xs.start..y * n + xs.end].contains(&true))
+    }
+
+    /// The fraction of the film's cells that are marked.
+    pub fn coverage(&self) -> f64 {
+        self.cells.iter().filter(|&&c| c).count() as f64 / self.cells.len().max(1) as f64
     }
 }
 
@@ -249,15 +427,6 @@ impl FilmRect {
             x1: self.x1 + by,
             y1: self.y1 + by,
         }
-    }
-
-    /// Whether it meets the rectangle of pixels `x0..=x1` × `y0..=y1` (each pixel the unit
-    /// square of film positions from its top-left corner).
-    pub fn meets_pixels(&self, x0: u32, y0: u32, x1: u32, y1: u32) -> bool {
-        self.x0 <= (x1 + 1) as f32
-            && x0 as f32 <= self.x1
-            && self.y0 <= (y1 + 1) as f32
-            && y0 as f32 <= self.y1
     }
 }
 
@@ -421,6 +590,122 @@ mod tests {
         };
         assert_eq!(g.film_bounds(&around_eye), None);
         let empty = g.film_bounds(&Bounds::EMPTY).unwrap();
-        assert!(!empty.meets_pixels(0, 0, w - 1, h - 1));
+        assert!(empty.x0 > empty.x1, "{empty:?}");
+    }
+
+    /// Whether the ray meets the triangle (Möller–Trumbore, both sides).
+    fn meets_triangle(ray: &Ray, [a, b, c]: [Vec3; 3]) -> bool {
+        let (e1, e2) = (b - a, c - a);
+        let p = ray.dir.cross(e2);
+        let det = e1.dot(p);
+        if det.abs() < 1e-12 {
+            return false;
+        }
+        let s = ray.origin - a;
+        let u = s.dot(p) / det;
+        let q = s.cross(e1);
+        let v = ray.dir.dot(q) / det;
+        let t = e2.dot(q) / det;
+        u >= 0.0 && v >= 0.0 && u + v <= 1.0 && t > 0.0
+    }
+
+    /// Every film position whose ray meets one of the shapes lies in a marked cell of the
+    /// mask; the mask is tight (a small triangle marks few cells); a vertex behind the eye
+    /// gives `None`.
+    #[test]
+    fn film_mask_holds_every_ray_that_meets_a_shape() {
+        let mut rng = crate::rng::Rng::new(11, 3);
+        let (w, h) = (150u32, 110u32);
+        for case in 0..60 {
+            let mut u = || rng.uniform();
+            let cam = Camera {
+                origin: Vec3::new(u() - 0.5, u() - 0.5, 4.0 + 2.0 * u()),
+                target: Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5) * 0.5,
+                up: Vec3::Y,
+                fov_deg: 25.0 + 60.0 * u(),
+            };
+            let mut rnd = || Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5) * 2.0;
+            let positions: Vec<Vec3> = (0..30).map(|_| rnd()).collect();
+            // Small triangles and a few long ones.
+            let indices: Vec<[u32; 3]> =
+                (0..10u32).map(|k| [3 * k, 3 * k + 1, 3 * k + 2]).collect();
+            let mut positions = positions;
+            for k in 0..10 {
+                if k % 4 != 0 {
+                    let c = positions[3 * k];
+                    for j in 1..3 {
+                        positions[3 * k + j] = c + (positions[3 * k + j] - c) * 0.05;
+                    }
+                }
+            }
+            let center = rnd();
+            let shapes = [
+                Shape::Triangles {
+                    positions: &positions,
+                    indices: &indices,
+                },
+                Shape::Sphere {
+                    center,
+                    radius: 0.2,
+                },
+            ];
+            let g = cam.rays(w, h);
+            let mask = g.film_mask(w, h, &shapes).expect("all in front");
+            let tris: Vec<[Vec3; 3]> = indices
+                .iter()
+                .map(|t| t.map(|i| positions[i as usize]))
+                .collect();
+            let mut hits = 0;
+            for _ in 0..20_000 {
+                let (x, y) = (rng.uniform() * w as f32, rng.uniform() * h as f32);
+                let ray = g.ray(x, y);
+                let oc = ray.origin - center;
+                let b = oc.dot(ray.dir);
+                let sphere = b * b - (oc.length_squared() - 0.04) >= 0.0 && b < 0.0;
+                if sphere || tris.iter().any(|&t| meets_triangle(&ray, t)) {
+                    hits += 1;
+                    let (px, py) = (x as u32, y as u32);
+                    assert!(
+                        mask.meets_pixels(px, py, px, py),
+                        "case {case}: ({x}, {y}) seen but not marked"
+                    );
+                }
+            }
+            assert!(hits > 0, "case {case}: nothing in view");
+            assert!(mask.coverage() < 0.9, "case {case}: {}", mask.coverage());
+        }
+        // One vertex behind the eye: not bounded.
+        let g = Camera {
+            origin: Vec3::ZERO,
+            target: Vec3::NEG_Z,
+            up: Vec3::Y,
+            fov_deg: 40.0,
+        }
+        .rays(w, h);
+        let positions = [
+            Vec3::new(0.0, 0.0, -1.0),
+            Vec3::new(1.0, 0.0, -1.0),
+            Vec3::Z,
+        ];
+        let shapes = [Shape::Triangles {
+            positions: &positions,
+            indices: &[[0, 1, 2]],
+        }];
+        assert_eq!(g.film_mask(w, h, &shapes), None);
+        // A single small triangle in front marks a handful of cells.
+        let positions = [
+            Vec3::new(0.0, 0.0, -5.0),
+            Vec3::new(0.01, 0.0, -5.0),
+            Vec3::new(0.0, 0.01, -5.0),
+        ];
+        let shapes = [Shape::Triangles {
+            positions: &positions,
+            indices: &[[0, 1, 2]],
+        }];
+        let mask = g.film_mask(w, h, &shapes).unwrap();
+        let marked = mask.coverage() * mask.cells.len() as f64;
+        assert!((1.0..=4.0).contains(&marked.round()), "{marked} cells");
+        assert!(mask.meets_pixels(w / 2, h / 2, w / 2, h / 2));
+        assert!(!mask.meets_pixels(0, 0, 10, 10));
     }
 }

@@ -1,4 +1,4 @@
-//! The camera rays of pixels where the scene's bounding box is out of view miss everything and
+//! The camera rays of pixels where no shape of the scene can be seen miss everything and
 //! are answered without a traversal (`RayCounts::camera_out_of_view`), on every backend.
 
 mod common;

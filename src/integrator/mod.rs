@@ -15,7 +15,7 @@
 pub mod path;
 
 use crate::accel::{Hit, Ray, Traverse};
-use crate::camera::FilmRect;
+use crate::camera::FilmMask;
 use crate::film::{Film, ShiftedSums, Welford, Welford3};
 use crate::rng::Rng;
 use crate::scene::{Mode, RenderSettings, Scene};
@@ -37,8 +37,8 @@ pub const TILE: u32 = 16;
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 pub struct RayCounts {
     pub camera: u64,
-    /// Of the camera rays, those of pixels where the scene's bounding box is not in view
-    /// ([`RayGen::film_bounds`](crate::camera::RayGen::film_bounds)): they miss everything,
+    /// Of the camera rays, those of pixels where no shape of the scene can be seen
+    /// ([`RayGen::film_mask`](crate::camera::RayGen::film_mask)): they miss everything,
     /// known without a traversal.
     pub camera_out_of_view: u64,
     pub reflection: u64,
@@ -232,7 +232,7 @@ struct Batch<'m> {
 /// (see [`path`]): the camera rays of all its pixel samples, pixel-major, as one wave, then
 /// the rays they spawned, wave after wave, each wave with one call of the backend — the camera
 /// rays with [`Traverse::intersect_coherent`] (packets of 16 on Embree; none at all for a batch
-/// of pixels where the scene's bounding box is out of view, whose camera rays miss), the others
+/// of pixels where no shape can be seen, whose camera rays miss), the others
 /// with [`Traverse::intersect_many`] (packets where the samples of one pixel that took the same
 /// turns travel alike); at the end the rays that escaped to the environment are
 /// looked up together
@@ -260,8 +260,8 @@ pub fn render<T: Traverse>(
     let bounds = scene.bounds();
     let offset_floor = 1e-6 * bounds.radius().max(1e-3);
     let raygen = scene.camera.rays(settings.width, settings.height);
-    let in_view = raygen.film_bounds(&bounds);
     let start = Instant::now();
+    let in_view = raygen.film_mask(settings.width, settings.height, &scene.shapes());
     let (w, h) = (settings.width, settings.height);
     // Every tile writes its rows of the film, so that every pass merges its samples in
     // parallel, in place (no serial step between passes, no assembly at the end).
@@ -331,12 +331,12 @@ struct Context<'a, T: Traverse> {
     accel: &'a T,
     settings: &'a RenderSettings,
     raygen: crate::camera::RayGen,
-    /// Where on the film the scene's bounding box can be seen ([`RayGen::film_bounds`]): the
-    /// camera rays of a batch of pixels outside it miss everything, without a traversal.
-    /// `None`: not bounded (the eye is inside or beside the box); every batch is traced.
+    /// The cells of the film where the scene's shapes can be seen ([`RayGen::film_mask`]): the
+    /// camera rays of a batch of pixels outside them miss everything, without a traversal.
+    /// `None`: not bounded (some shape reaches behind the eye); every batch is traced.
     ///
-    /// [`RayGen::film_bounds`]: crate::camera::RayGen::film_bounds
-    in_view: Option<FilmRect>,
+    /// [`RayGen::film_mask`]: crate::camera::RayGen::film_mask
+    in_view: Option<FilmMask>,
     strata: u32,
     offset_floor: f32,
     rgb_media: &'a [MediumSample],
@@ -511,18 +511,18 @@ impl<T: Traverse> Context<'_, T> {
         self.add_escapes(batch);
     }
 
-    /// Whether the camera rays of `pixels` may meet the scene's bounding box (see
+    /// Whether the camera rays of `pixels` may meet a shape of the scene (see
     /// [`Context::in_view`]).
     #[inline]
     fn batch_in_view(&self, pixels: &[(u32, u32)]) -> bool {
-        let Some(rect) = &self.in_view else {
+        let Some(mask) = &self.in_view else {
             return true;
         };
         let (mut x0, mut y0, mut x1, mut y1) = (u32::MAX, u32::MAX, 0, 0);
         for &(x, y) in pixels {
             (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
         }
-        rect.meets_pixels(x0, y0, x1, y1)
+        mask.meets_pixels(x0, y0, x1, y1)
     }
 
     /// Starts the batch's paths: per path its random numbers, wavelengths (spectral mode),
