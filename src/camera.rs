@@ -492,6 +492,17 @@ mod tests {
         assert!(cam.validate().is_ok());
     }
 
+    /// The rays of a camera at the origin looking along −Z (fov 40°).
+    fn eye_at_origin(w: u32, h: u32) -> RayGen {
+        Camera {
+            origin: Vec3::ZERO,
+            target: Vec3::NEG_Z,
+            up: Vec3::Y,
+            fov_deg: 40.0,
+        }
+        .rays(w, h)
+    }
+
     /// Whether the ray meets the box (slab test).
     fn meets(ray: &Ray, b: &Bounds) -> bool {
         let inv = ray.dir.recip();
@@ -577,13 +588,7 @@ mod tests {
             }
         }
         assert!(bounded > 100, "{bounded} of 200 cases bounded");
-        let g = Camera {
-            origin: Vec3::ZERO,
-            target: Vec3::NEG_Z,
-            up: Vec3::Y,
-            fov_deg: 40.0,
-        }
-        .rays(w, h);
+        let g = eye_at_origin(w, h);
         let around_eye = Bounds {
             min: Vec3::splat(-1.0),
             max: Vec3::splat(1.0),
@@ -675,13 +680,7 @@ mod tests {
             assert!(mask.coverage() < 0.9, "case {case}: {}", mask.coverage());
         }
         // One vertex behind the eye: not bounded.
-        let g = Camera {
-            origin: Vec3::ZERO,
-            target: Vec3::NEG_Z,
-            up: Vec3::Y,
-            fov_deg: 40.0,
-        }
-        .rays(w, h);
+        let g = eye_at_origin(w, h);
         let positions = [
             Vec3::new(0.0, 0.0, -1.0),
             Vec3::new(1.0, 0.0, -1.0),
