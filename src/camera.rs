@@ -178,16 +178,22 @@ impl RayGen {
     /// other). With v = p − eye and f the viewing direction, therefore
     /// **x = (v/(v·f) − corner)·dx / |dx|², y = (v/(v·f) − corner)·dy / |dy|²**.
     pub fn film_position(&self, p: Vec3) -> Option<(f32, f32)> {
-        let v = p - self.origin;
-        let depth = v.dot(self.forward);
-        let in_front = depth.is_finite() && depth > 1e-6 * v.length();
-        if !in_front {
-            return None;
+        self.projection(1.0)(p)
+    }
+
+    /// [`film_position`](Self::film_position) in units of `unit` pixels, its divisors computed
+    /// once for many points.
+    fn projection(&self, unit: f32) -> impl Fn(Vec3) -> Option<(f32, f32)> + Sync + '_ {
+        let sx = self.dx / (self.dx.length_squared() * unit);
+        let sy = self.dy / (self.dy.length_squared() * unit);
+        move |p| {
+            let v = p - self.origin;
+            let depth = v.dot(self.forward);
+            let in_front = depth > 0.0 && depth * depth > 1e-12 * v.length_squared();
+            let rel = v / depth - self.corner;
+            let (x, y) = (rel.dot(sx), rel.dot(sy));
+            (in_front && x.is_finite() && y.is_finite()).then_some((x, y))
         }
-        let rel = v / depth - self.corner;
-        let x = rel.dot(self.dx) / self.dx.length_squared();
-        let y = rel.dot(self.dy) / self.dy.length_squared();
-        (x.is_finite() && y.is_finite()).then_some((x, y))
     }
 
     /// Where on the film `bounds` can be seen: a rectangle of film positions outside which no
@@ -231,37 +237,26 @@ impl RayGen {
     pub fn film_mask(&self, width: u32, height: u32, shapes: &[Shape<'_>]) -> Option<FilmMask> {
         use rayon::prelude::*;
         let mut mask = FilmMask::new(width, height);
-        // `film_position` in cell units for many points, its divisors once.
         let cell = FilmMask::CELL as f32;
-        let sx = self.dx / (self.dx.length_squared() * cell);
-        let sy = self.dy / (self.dy.length_squared() * cell);
+        let to_cells = self.projection(cell);
         let margin = 1.0 / cell;
         for shape in shapes {
             match *shape {
                 Shape::Triangles { positions, indices } => {
-                    // Per vertex: the cells its image, widened by the margin, spans
-                    // (x₀, y₀, x₁, y₁; clamped to one cell beyond the film), or `None`.
+                    // Per vertex: the cells its image, widened by the margin, spans (x₀, y₀,
+                    // x₁, y₁; clamped to one cell beyond the film), or BEHIND.
                     let (cols, rows) = (mask.cols as f32, mask.rows as f32);
                     const BEHIND: [i32; 4] = [i32::MIN; 4];
                     let cells: Vec<[i32; 4]> = positions
                         .par_iter()
-                        .map(|&p| {
-                            let v = p - self.origin;
-                            let depth = v.dot(self.forward);
-                            let in_front =
-                                depth > 0.0 && depth * depth > 1e-12 * v.length_squared();
-                            let rel = v / depth - self.corner;
-                            let (x, y) = (rel.dot(sx), rel.dot(sy));
-                            if in_front && x.is_finite() && y.is_finite() {
-                                [
-                                    cell_floor(x - margin, cols),
-                                    cell_floor(y - margin, rows),
-                                    cell_floor(x + margin, cols),
-                                    cell_floor(y + margin, rows),
-                                ]
-                            } else {
-                                BEHIND
-                            }
+                        .map(|&p| match to_cells(p) {
+                            Some((x, y)) => [
+                                cell_floor(x - margin, cols),
+                                cell_floor(y - margin, rows),
+                                cell_floor(x + margin, cols),
+                                cell_floor(y + margin, rows),
+                            ],
+                            None => BEHIND,
                         })
                         .collect();
                     if cells.contains(&BEHIND) {
