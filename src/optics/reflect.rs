@@ -10,7 +10,7 @@ use glam::{Vec3, Vec3A};
 /// gives a unit result.
 #[inline]
 pub fn reflect(wo: Vec3, n: Vec3) -> Vec3 {
-    -wo + 2.0 * wo.dot(n) * n
+    reflect_arriving((-wo).into(), n.into(), wo.dot(n)).into()
 }
 
 /// The law of reflection for a ray arriving along `d` (towards the surface) at the unit normal
