@@ -329,10 +329,15 @@ impl<'a> PathMedia<'a> {
         }
     }
 
-    /// Whether medium `id` absorbs at the current path's wavelengths (σa > 0 in some lane).
+    /// σa of medium `id` at the current path's wavelengths, if it absorbs there (σa > 0 in
+    /// some lane).
     #[inline(always)]
-    pub fn absorbs(&mut self, id: u16) -> bool {
-        self.absorbing && self.get(id).absorbing
+    pub fn absorption(&mut self, id: u16) -> Option<Vec4> {
+        if !self.absorbing {
+            return None;
+        }
+        let m = self.get(id);
+        m.absorbing.then_some(m.sigma_a)
     }
 
     /// Medium `id` at the current path's wavelengths.
@@ -474,9 +479,27 @@ pub fn spawn_offset(p: Vec3, floor: f32) -> f32 {
 /// `dir` leaves on.
 #[inline]
 pub fn spawn(p: Vec3, ng: Vec3, dir: Vec3, floor: f32) -> Ray {
-    let off = spawn_offset(p, floor);
     let side = if dir.dot(ng) >= 0.0 { ng } else { -ng };
-    Ray::new(p + off * side, dir)
+    let p = Vec3A::from(p);
+    Ray::new((p + lift(p, side.into(), floor)).into(), dir)
+}
+
+/// How far a ray spawned at `p` starts from it: [`spawn_offset`] along the unit normal
+/// `side`, the side the ray leaves on.
+#[inline]
+fn lift(p: Vec3A, side: Vec3A, floor: f32) -> Vec3A {
+    spawn_offset(p.into(), floor) * side
+}
+
+/// The unit normal `n` turned to the side a ray arriving along `d` comes from, and
+/// cos θ_i = −d·n with it, from `d_n` = d·n.
+#[inline]
+fn facing(n: Vec3A, d_n: f32) -> (Vec3A, f32) {
+    if d_n < 0.0 {
+        (n, -d_n)
+    } else {
+        (-n, d_n)
+    }
 }
 
 /// Mirror reflection of a ray arriving along `d` about the shading normal, or about the
@@ -485,17 +508,14 @@ pub fn spawn(p: Vec3, ng: Vec3, dir: Vec3, floor: f32) -> Ray {
 #[inline]
 fn reflect_off(d: Vec3, sh: &SurfaceHit, floor: f32) -> Ray {
     let d = Vec3A::from(d);
-    let (ng, ns) = (sh.ng, sh.ns);
-    let d_ng = d.dot(ng);
-    let (ng, cos_ng) = if d_ng < 0.0 { (ng, -d_ng) } else { (-ng, d_ng) };
-    let r = optics::reflect_arriving(d, ns, -d.dot(ns));
+    let (ng, cos_ng) = facing(sh.ng, d.dot(sh.ng));
+    let r = optics::reflect_arriving(d, sh.ns, -d.dot(sh.ns));
     let dir = if r.dot(ng) > 0.0 {
         r
     } else {
         optics::reflect_arriving(d, ng, cos_ng)
     };
-    let origin = sh.p + spawn_offset(sh.p.into(), floor) * ng;
-    Ray::new(origin.into(), dir.into())
+    Ray::new((sh.p + lift(sh.p, ng, floor)).into(), dir.into())
 }
 
 /// The lanes that carry radiance at the start of a path: R, G, B in RGB mode (lane 3 unused),
@@ -617,7 +637,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         let Some(h) = hit else {
             // Escaping to the environment (the most common segment, kept short): through an
             // absorbing medium nothing arrives.
-            if !self.media.absorbs(seg.stack.current()) {
+            if self.media.absorption(seg.stack.current()).is_none() {
                 self.out.escapes.push(Escape {
                     path: seg.path,
                     weight: seg.weight * self.paths.active[k],
@@ -642,8 +662,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         let (depth, stack) = (seg.depth, seg.stack);
         let mut beta = seg.weight;
         let sh = self.scene.shading(ray, &h);
-        if self.media.absorbs(stack.current()) {
-            let sigma_a = self.media.get(stack.current()).sigma_a;
+        if let Some(sigma_a) = self.media.absorption(stack.current()) {
             // Beer–Lambert over the segment just travelled: Tr = exp(−σa d).
             let d = h.t * ray.dir.length();
             let tr = Vec4::from_array(
@@ -842,8 +861,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         // refraction cross it; otherwise (an interpolated normal far from the facet's) the
         // geometric normal is used, so the media stack always matches the side the ray is on.
         // (cos θ_i = wo·n = −d·n on the incident side.)
-        let (ng, cos_ng) = if entering { (ng, -d_ng) } else { (-ng, d_ng) };
-        let (ns, cos_ns) = if d_ns < 0.0 { (ns, -d_ns) } else { (-ns, d_ns) };
+        let ((ng, cos_ng), (ns, cos_ns)) = (facing(ng, d_ng), facing(ns, d_ns));
         let reflected_ns = optics::reflect_arriving(d, ns, cos_ns);
         let refracted_ns = inv_eta.and_then(|inv| optics::refract_arriving(d, ns, cos_ns, inv));
         let consistent = reflected_ns.dot(ng) > 0.0 && refracted_ns.is_none_or(|t| t.dot(ng) < 0.0);
@@ -866,8 +884,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         let scale = optics::radiance_scale_on_transmission_lanes(ni_lanes, nt_lanes);
         // The reflection leaves on the incident side of the geometric surface, the refraction
         // on the other (as the normal was chosen to make them).
-        let pos = sh.p;
-        let off = spawn_offset(sh.p.into(), self.offset_floor) * ng;
+        let (pos, off) = (sh.p, lift(sh.p, ng, self.offset_floor));
         let reflected_ray = || Ray::new((pos + off).into(), reflected_dir.into());
         let refracted_ray = |t: Vec3A| Ray::new((pos - off).into(), t.into());
         if depth < self.split {
