@@ -15,8 +15,9 @@
 //!   time that is *not* shading, sampling and film work (the target: ≥ 0.7).
 //!
 //! Sizes: `SPECULA_BENCH_SIZE` (default 512: 512×512), `SPECULA_BENCH_SPP` (default 16);
-//! `SPECULA_BENCH_SPLIT` sets the splitting depth (default: the scene's, 2; 0 is roulette on
-//! every bounce, the estimator Mitsuba uses).
+//! `SPECULA_BENCH_SPLIT` sets the splitting depth (default: the scene's — 2 for the bunny, 0,
+//! roulette on every bounce as Mitsuba's path tracer does, for the elephant; 2 splits the
+//! elephant's first two bounces).
 //! Scenes need the assets of `scripts/setup.sh`; a missing asset skips that scene.
 //!
 //! `SPECULA_RATIO_JSON=FILE cargo bench --bench render` skips criterion and writes, per scene,

@@ -86,17 +86,19 @@ declare -A variants=([spectral]="scalar_spectral llvm_ad_spectral" [rgb]="llvm_a
 for rep in $(seq 1 "$reps"); do
   for scene in bunny elephant; do
     for mode in spectral rgb; do
-      # The elephant also with --split 0: Russian roulette from the first bounce, one path per
-      # sample like Mitsuba's path tracer (the default splits the first 2 dielectric bounces).
-      splits="2"
-      [ "$scene" = elephant ] && splits="2 0"
+      # Each scene with its own settings ("default": the bunny splits its first 2 bounces, the
+      # elephant plays Russian roulette from the first bounce, one path per sample like
+      # Mitsuba's path tracer), and the elephant also with --split 2 (both branches followed on
+      # its first 2 dielectric bounces).
+      splits="default"
+      [ "$scene" = elephant ] && splits="default 2"
       for split in $splits; do
+      extra=() who=specula
+      [ "$split" = default ] || { extra=(--split "$split"); who=specula-split$split; }
       for t in 1 2; do
         "$bin" render "${file[$scene]}" --size "${size}x${size}" --spp "$spp" \
-          --max-depth "${depth[$scene]}" "--$mode" --threads "$t" --split "$split" --accel embree -q \
+          --max-depth "${depth[$scene]}" "--$mode" --threads "$t" "${extra[@]}" --accel embree -q \
           --stats "$out/stats.json" -o "$out/specula-$scene-$mode.exr"
-        who=specula
-        [ "$split" = 0 ] && who=specula-split0
         python3 - "$out/stats.json" "$scene" "$mode" "$t" "$rep" "$who" >> "$results" <<'EOF'
 import json, sys
 s = json.load(open(sys.argv[1]))

@@ -15,8 +15,9 @@ What is matched with specula (see docs/performance.md):
     ray segments); Mitsuba's max_depth counts path vertices from the camera (1 = emitters seen
     directly), so the same paths are Mitsuba max_depth = D + 1 (`--depth-offset`, default 1);
   * film: 512×512, box filter, `independent` sampler, 16 spp, `path` integrator,
-    hide_emitters false; Mitsuba's own Russian roulette (rr_depth 5) — specula splits the first
-    2 dielectric bounces and uses roulette after, so its ray counts differ (it reports them).
+    hide_emitters false; Mitsuba's own Russian roulette (rr_depth 5) — specula's bunny splits
+    its first 2 bounces and its elephant samples reflection or transmission from the first
+    bounce, so its ray counts differ slightly (it reports them).
 
 Timing: only `mi.render(...)` plus the evaluation of its result (`dr.eval` + `dr.sync_thread`
 for the JIT variants, which are lazy). The first call of a JIT variant traces and compiles the

@@ -2,7 +2,7 @@
 """The render-speed table of scripts/render-bench.sh from its raw results.
 
 Usage: table.py RESULTS.jsonl LOAD_START LOAD_END REPS SIZE SPP [RATIO.json]
-RESULTS.jsonl has one JSON object per run: who (specula, specula-split0 or a Mitsuba variant), scene, mode,
+RESULTS.jsonl has one JSON object per run: who (specula, specula-split2 or a Mitsuba variant), scene, mode,
 threads, rep, s (render seconds), rays (specula), first_s (Mitsuba's first call). Medians are
 taken over whatever repetitions are present (a partial file works).
 """
@@ -27,10 +27,11 @@ print(f"\nspecula vs Mitsuba 3: {size}x{size}, {spp} spp, medians of {reps} inte
       f"1-min load average {load0} at start, {load1} at end (2 cores)\n")
 print("| scene | mode | threads | specula s | specula Mrays/s | scaling 1→2 | Mitsuba variant | Mitsuba s (warm) | Mitsuba first call s | specula / Mitsuba | traversal-only Mrays/s | render/traversal |")
 print("|---|---|---|---|---|---|---|---|---|---|---|---|")
-# "specula": default settings (splitting on the first 2 bounces); "specula-split0": --split 0
-# (roulette from the first bounce, one path per sample, as Mitsuba's path tracer).
+# "specula": each scene's own settings (the bunny splits its first 2 bounces; the elephant plays
+# roulette from the first bounce, one path per sample, as Mitsuba's path tracer);
+# "specula-split2": the elephant with --split 2 (both branches of its first 2 bounces).
 for scene, who, label in [("bunny", "specula", "bunny"), ("elephant", "specula", "elephant"),
-                          ("elephant", "specula-split0", "elephant, --split 0")]:
+                          ("elephant", "specula-split2", "elephant, --split 2")]:
     for mode in ["spectral", "rgb"]:
         for t in [1, 2]:
             s = med(T[(who, scene, mode, t)])
