@@ -61,7 +61,102 @@ fn eye_inside_the_bounds_traces_every_camera_ray(backend: Backend) {
     assert_eq!(out.rays.traced(), out.rays.total());
 }
 
+/// The camera rays out of view see the environment map exactly as traced camera rays that
+/// miss do: the same scene in city.exr, once as it is and once with a speck behind the eye
+/// (which no camera ray can meet, but which leaves the film mask unbounded, so that every
+/// camera ray is traced), gives bit-identical pixels away from the sphere, in both modes.
+fn out_of_view_pixels_see_the_environment_as_traced_ones(backend: Backend) {
+    let env = common::asset("env/city.exr");
+    let background = format!("environment = \"{}\"", env.display());
+    let dir = temp_dir("view-env");
+    let speck = "[[sphere]]\ncenter = [0, 0, 12]\nradius = 0.01\nmaterial = \"red\"\n";
+    for mode in ["rgb", "spectral"] {
+        let head = SceneHead {
+            camera: Some(([0.0, 0.0, 10.0], [0.0, 0.0, 0.0], 30.0)),
+            width: 64,
+            height: 48,
+            spp: 3,
+            mode: Some(mode),
+            background: &background,
+            ..SceneHead::DEFAULT
+        };
+        let (masked, _) = render_toml(&head.scene(RED_SPHERE), &dir, backend);
+        let (traced, _) = render_toml(&head.scene(&format!("{RED_SPHERE}{speck}")), &dir, backend);
+        assert!(
+            masked.rays.camera_out_of_view > masked.rays.camera / 2,
+            "{mode}"
+        );
+        assert_eq!(
+            traced.rays.camera_out_of_view, 0,
+            "{mode}: {:?}",
+            traced.rays
+        );
+        let (a, b) = (masked.film.pixels(), traced.film.pixels());
+        let mut compared = 0;
+        for (i, (pa, pb)) in a.iter().zip(&b).enumerate() {
+            let (x, y) = ((i % 64) as f32 - 32.0, (i / 64) as f32 - 24.0);
+            // The sphere covers about 11 pixels across; its cells and their margin stay
+            // within 14 pixels of the centre.
+            if x.hypot(y) > 14.0 {
+                assert_eq!(pa, pb, "{mode}: pixel {i}");
+                compared += 1;
+            }
+        }
+        assert!(compared > 2400, "{compared}");
+        // A map, not a constant: the comparison can tell directions apart.
+        assert!(
+            a[0] != a[63] && a[0] != a[64 * 47],
+            "{mode}: {:?}",
+            [a[0], a[63]]
+        );
+    }
+}
+
+/// Where the camera's medium (air) absorbs, a ray that escapes brings nothing — out of view
+/// or traced alike: with wine for air, the pixels away from the sphere are black, as with
+/// every camera ray traced.
+fn out_of_view_pixels_through_absorbing_air_are_black(backend: Backend) {
+    let dir = temp_dir("view-wine-air");
+    let head = SceneHead {
+        camera: Some(([0.0, 0.0, 10.0], [0.0, 0.0, 0.0], 30.0)),
+        width: 32,
+        height: 32,
+        spp: 2,
+        mode: Some("rgb"),
+        ..SceneHead::DEFAULT
+    };
+    let wine = "[[material]]\nname = \"wine\"\nillum = 12\nmedium = \"MerlotWine\"\n\
+                [[sphere]]\ncenter = [0.5, 0, 0]\nradius = 0.1\nmaterial = \"wine\"\n";
+    let speck = "[[sphere]]\ncenter = [0, 0, 12]\nradius = 0.01\nmaterial = \"red\"\n";
+    for mode in ["rgb", "spectral"] {
+        let head = SceneHead {
+            mode: Some(mode),
+            ..head
+        };
+        let render = |body: &str| {
+            let mut scene = common::build_toml(&head.scene(body), &dir);
+            let wine = scene.media.iter().find(|m| m.name == "MerlotWine").unwrap();
+            scene.media[0] = wine.clone();
+            common::render_scene(&scene, backend)
+        };
+        let masked = render(&format!("{RED_SPHERE}{wine}"));
+        let traced = render(&format!("{RED_SPHERE}{wine}{speck}"));
+        assert!(masked.rays.camera_out_of_view > 0, "{mode}");
+        assert_eq!(traced.rays.camera_out_of_view, 0, "{mode}");
+        let (a, b) = (masked.film.pixels(), traced.film.pixels());
+        for (i, (pa, pb)) in a.iter().zip(&b).enumerate() {
+            let (x, y) = ((i % 32) as f32 - 16.0, (i / 32) as f32 - 16.0);
+            if x.hypot(y) > 10.0 {
+                assert_eq!(*pa, glam::Vec3::ZERO, "{mode}: pixel {i}");
+                assert_eq!(pa, pb, "{mode}: pixel {i}");
+            }
+        }
+    }
+}
+
 on_each_backend!(
     out_of_view_pixels_show_the_background,
-    eye_inside_the_bounds_traces_every_camera_ray
+    out_of_view_pixels_through_absorbing_air_are_black,
+    eye_inside_the_bounds_traces_every_camera_ray,
+    out_of_view_pixels_see_the_environment_as_traced_ones
 );

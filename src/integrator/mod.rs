@@ -185,6 +185,15 @@ impl<'f> TileFilm<'f> {
     }
 }
 
+/// What [`Context::start_paths`] makes of the camera rays.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Start {
+    /// The camera rays are the first wave to trace.
+    Tracing,
+    /// The camera rays meet nothing (out of view): they are the batch's escapes.
+    Escaping,
+}
+
 /// Scratch buffers, made once per rayon job of a pass (`map_init`: a few dozen in a render,
 /// against thousands of tile passes) and reused by every tile pass the job renders. They are
 /// sized for a full batch of a full pass and only grow (a split wave longer than that), so
@@ -272,12 +281,20 @@ pub fn render<T: Traverse>(
         .iter()
         .map(|m| MediumSample::new(m, RGB_LANE_WAVELENGTHS, scene.unit_m))
         .collect();
+    // Whether a camera ray that meets nothing brings the environment's radiance unchanged:
+    // the camera's medium (air) absorbs at no wavelength.
+    let air = path::AIR as usize;
+    let air_absorbs = match &media_table {
+        Some(table) => table.absorbs(air),
+        None => rgb_media.get(air).is_some_and(|m| m.absorbing),
+    };
     let ctx = Context {
         scene,
         accel,
         settings,
         raygen,
         in_view,
+        air_absorbs,
         strata: ((settings.spp as f64).sqrt() as u32).max(1),
         offset_floor,
         rgb_media: &rgb_media,
@@ -337,6 +354,9 @@ struct Context<'a, T: Traverse> {
     ///
     /// [`RayGen::film_mask`]: crate::camera::RayGen::film_mask
     in_view: Option<FilmMask>,
+    /// Whether air absorbs at some wavelength: then the camera rays out of view, too, take
+    /// the general path (which drops an escape through an absorbing medium).
+    air_absorbs: bool,
     strata: u32,
     offset_floor: f32,
     rgb_media: &'a [MediumSample],
@@ -477,7 +497,18 @@ impl<T: Traverse> Context<'_, T> {
         strata: &[(f32, f32, f32)],
         counts: &mut RayCounts,
     ) {
-        self.start_paths(batch, pixels, samples, strata);
+        let in_view = self.batch_in_view(pixels);
+        if !in_view && !self.air_absorbs {
+            // Every camera ray escapes (and its path ends there): only the directions are
+            // needed, looked up together.
+            self.start_paths(batch, pixels, samples, strata, Start::Escaping);
+            let n = batch.escape_dirs.len() as u64;
+            counts.camera += n;
+            counts.camera_out_of_view += n;
+            self.add_escapes(batch);
+            return;
+        }
+        self.start_paths(batch, pixels, samples, strata, Start::Tracing);
         counts.camera += batch.rays.len() as u64;
         let mut camera = true;
         while !batch.wave.is_empty() {
@@ -488,7 +519,7 @@ impl<T: Traverse> Context<'_, T> {
             }
             let hits = &mut batch.hits[..len];
             if std::mem::take(&mut camera) {
-                if self.batch_in_view(pixels) {
+                if in_view {
                     // The samples of neighbouring pixels: coherent without a test.
                     self.accel.intersect_coherent(&batch.rays, hits);
                 } else {
@@ -525,8 +556,10 @@ impl<T: Traverse> Context<'_, T> {
         mask.meets_pixels(x0, y0, x1, y1)
     }
 
-    /// Starts the batch's paths: per path its random numbers, wavelengths (spectral mode),
-    /// lanes and radiance, and its camera ray as the first wave.
+    /// Starts the batch's paths: per path its wavelengths (spectral mode), lanes and radiance,
+    /// and as `start` says either its random numbers and camera ray as the first wave, or the
+    /// camera ray's escape (the same escape, weight and direction, as tracing the ray and
+    /// meeting nothing gives).
     #[inline]
     fn start_paths(
         &self,
@@ -534,6 +567,7 @@ impl<T: Traverse> Context<'_, T> {
         pixels: &[(u32, u32)],
         samples: std::ops::Range<u32>,
         strata: &[(f32, f32, f32)],
+        start: Start,
     ) {
         let settings = self.settings;
         let spectral = settings.mode == Mode::Spectral;
@@ -568,7 +602,9 @@ impl<T: Traverse> Context<'_, T> {
                     let u = (stratum as f32 + rng.uniform()) * inv_spp;
                     batch.samples.push(LaneSample::new(u));
                 }
-                batch.rngs.push(rng);
+                if start == Start::Tracing {
+                    batch.rngs.push(rng);
+                }
             }
             let n = samples.len();
             for i in (0..n).step_by(4) {
@@ -576,17 +612,34 @@ impl<T: Traverse> Context<'_, T> {
                     Vec4::from_slice(&fx[i..i + 4]),
                     Vec4::from_slice(&fy[i..i + 4]),
                 );
-                batch.rays.extend(rays.into_iter().take(n - i));
+                let rays = rays.into_iter().take(n - i);
+                match start {
+                    Start::Tracing => batch.rays.extend(rays),
+                    Start::Escaping => batch.escape_dirs.extend(rays.map(|r| r.dir)),
+                }
             }
         }
         // Every path starts with no radiance and its mode's lanes, and its camera ray (path k's
-        // is ray k) as the first wave.
-        let paths = batch.rngs.len();
-        batch.wave.extend((0..paths as u32).map(Segment::camera));
+        // is ray k) as the first wave — or, escaping, with the escape of a camera segment
+        // ([`Segment::camera`]'s unit weight times the lanes).
+        let lanes = path::initial_lanes(settings.mode);
+        let paths = match start {
+            Start::Tracing => {
+                let paths = batch.rngs.len();
+                batch.wave.extend((0..paths as u32).map(Segment::camera));
+                paths
+            }
+            Start::Escaping => {
+                let paths = batch.escape_dirs.len();
+                batch.escapes.extend((0..paths as u32).map(|path| Escape {
+                    path,
+                    weight: Segment::camera(path).weight * lanes,
+                }));
+                paths
+            }
+        };
         batch.radiance.resize(paths, Vec4::ZERO);
-        batch
-            .active
-            .resize(paths, path::initial_lanes(settings.mode));
+        batch.active.resize(paths, lanes);
     }
 
     /// Adds the environment's share of the batch's escaped rays to their paths' radiance,

@@ -231,6 +231,11 @@ impl MediaTable {
         self.rows[id].is_empty()
     }
 
+    /// Whether medium `id` absorbs (σa > 0) at some wavelength.
+    pub fn absorbs(&self, id: usize) -> bool {
+        self.absorbing[id]
+    }
+
     /// Medium `id` at the four lane wavelengths of `s`.
     #[inline]
     pub fn sample(&self, id: usize, s: &LaneSample) -> MediumSample {
