@@ -31,7 +31,7 @@ use std::fs::File;
 use std::io::BufReader;
 use std::path::{Path, PathBuf};
 
-use glam::{Vec2, Vec3, Vec3A, Vec4};
+use glam::{Vec2, Vec3, Vec3A};
 
 use crate::{Error, Result};
 
@@ -81,23 +81,15 @@ impl EnvSettings {
 /// (u = ½) looks along −Z, u = ¾ along +X, u = 0 ≡ 1 along +Z.
 pub mod latlong {
     use super::PI;
-    use glam::{Vec2, Vec3, Vec4};
+    use glam::{Vec2, Vec3};
 
     /// Direction (any length > 0) → (u, v) ∈ [0, 1]². θ is taken as atan2(√(x² + z²), y),
     /// which is accurate at the poles (unlike acos), both angles by the crate's polynomial `atan2`.
-    #[inline]
+    #[inline(always)]
     pub fn dir_to_uv(d: Vec3) -> Vec2 {
         let phi = super::atan2(d.x, -d.z);
         let theta = super::atan2((d.x * d.x + d.z * d.z).sqrt(), d.y);
         Vec2::new(0.5 + phi * (0.5 / PI), theta * (1.0 / PI))
-    }
-
-    /// [`dir_to_uv`] of four directions given by their coordinates (x, y, z per lane).
-    #[inline]
-    pub fn dir_to_uv4(x: Vec4, y: Vec4, z: Vec4) -> (Vec4, Vec4) {
-        let phi = super::atan2_4(x, -z);
-        let theta = super::atan2_4((x * x + z * z).sqrt(), y);
-        (0.5 + phi * (0.5 / PI), theta * (1.0 / PI))
     }
 
     /// (u, v) → unit direction: φ = 2π (u − ½), θ = π v,
@@ -159,9 +151,37 @@ pub mod angular {
 /// error against libm); then atan2 = π/2 − atan(a) when
 /// |y| > |x|, π − that when x < 0, and the sign of y. atan2(0, 0) = 0. libm's `atan2f` costs
 /// several times more and is called for every environment lookup.
-#[inline]
+///
+/// Branch-free (the cases are selects) and without `mul_add` (a libm call without FMA in the
+/// target, baseline x86-64), so that a loop of lookups vectorises: Estrin's scheme for the
+/// polynomial, a shorter dependency chain than Horner's. NaN in either argument gives NaN.
+#[inline(always)]
 pub(crate) fn atan2(y: f32, x: f32) -> f32 {
-    atan2_4(Vec4::splat(y), Vec4::splat(x)).x
+    let c = ATAN_COEFFICIENTS;
+    let (ax, ay) = (x.abs(), y.abs());
+    let steep = ay > ax;
+    let (lo, hi) = if steep { (ax, ay) } else { (ay, ax) };
+    let both_zero = (ax == 0.0) & (ay == 0.0);
+    let a = lo / if both_zero { 1.0 } else { hi };
+    let s = a * a;
+    let (s2, s4) = (s * s, s * s * s * s);
+    let p01 = c[0] + c[1] * s;
+    let p23 = c[2] + c[3] * s;
+    let p45 = c[4] + c[5] * s;
+    let p67 = c[6] + c[7] * s;
+    let p = (p01 + p23 * s2) + (p45 + p67 * s2) * s4;
+    let mut r = a * p;
+    r = if steep {
+        std::f32::consts::FRAC_PI_2 - r
+    } else {
+        r
+    };
+    r = if x < 0.0 { PI - r } else { r };
+    if both_zero {
+        0.0
+    } else {
+        r.copysign(y)
+    }
 }
 
 /// The coefficients of [`atan2`]'s polynomial: atan(a) ≈ a·Σ C_k a^(2k) on [0, 1].
@@ -175,30 +195,6 @@ const ATAN_COEFFICIENTS: [f32; 8] = [
     0.021_862_881,
     -0.004_054_546,
 ];
-
-/// [`atan2`] of four pairs at once, lane by lane in SIMD. Estrin's scheme for the polynomial (a
-/// shorter dependency chain than Horner's); no `mul_add`, which is a libm call without FMA in
-/// the target (baseline x86-64). NaN in either argument gives NaN.
-#[inline]
-fn atan2_4(y: Vec4, x: Vec4) -> Vec4 {
-    let c = ATAN_COEFFICIENTS.map(Vec4::splat);
-    let (ax, ay) = (x.abs(), y.abs());
-    let steep = ay.cmpgt(ax);
-    let (lo, hi) = (Vec4::select(steep, ax, ay), Vec4::select(steep, ay, ax));
-    let both_zero = ax.cmpeq(Vec4::ZERO) & ay.cmpeq(Vec4::ZERO);
-    let a = lo / Vec4::select(both_zero, Vec4::ONE, hi);
-    let s = a * a;
-    let (s2, s4) = (s * s, s * s * s * s);
-    let p01 = c[0] + c[1] * s;
-    let p23 = c[2] + c[3] * s;
-    let p45 = c[4] + c[5] * s;
-    let p67 = c[6] + c[7] * s;
-    let p = (p01 + p23 * s2) + (p45 + p67 * s2) * s4;
-    let mut r = a * p;
-    r = Vec4::select(steep, Vec4::splat(std::f32::consts::FRAC_PI_2) - r, r);
-    r = Vec4::select(x.cmplt(Vec4::ZERO), Vec4::splat(PI) - r, r);
-    Vec4::select(both_zero, Vec4::ZERO, r.copysign(y))
-}
 
 /// A linear-RGB image held in memory, row 0 at the top. Every texel is finite and ≥ 0.
 ///
@@ -471,20 +467,38 @@ pub struct EnvMap {
     /// (sin, cos) of the rotation.
     rotation: (f32, f32),
     sampler: Sampler,
+    /// The vector instructions [`Environment::radiance_many`] runs on (detected once).
+    simd: pulp::Arch,
 }
 
 /// 2²³: a whole number 0 ≤ v < 2²³ plus this is exact, with v in the low bits of its mantissa.
 const WHOLE_BIAS: f32 = 8_388_608.0;
 
-/// Whole numbers 0 ≤ v < [`WHOLE_BIAS`] (texel columns and rows), lane by lane, as integers:
-/// the bits of v + 2²³ minus those of 2²³. Exact, and a few instructions for the four lanes
-/// where `as`, with its saturation and NaN rules, costs several a lane on baseline x86-64.
-#[inline]
-fn whole_to_i32(v: Vec4) -> [i32; 4] {
-    let bias = WHOLE_BIAS.to_bits() as i32;
-    (v + Vec4::splat(WHOLE_BIAS))
-        .to_array()
-        .map(|f| f.to_bits() as i32 - bias)
+/// A whole number 0 ≤ v < [`WHOLE_BIAS`] (a texel column or row) as an integer: the bits of
+/// v + 2²³ minus those of 2²³. Exact, and two vector instructions where `as`, with its
+/// saturation and NaN rules, costs several.
+#[inline(always)]
+fn whole_to_i32(v: f32) -> i32 {
+    (v + WHOLE_BIAS).to_bits() as i32 - WHOLE_BIAS.to_bits() as i32
+}
+
+/// Images up to this many texels a side take [`Environment::radiance_many`]'s block lookups
+/// (2²²: [`floor_small`] is exact below it, and [`whole_to_i32`] below 2²³).
+const BLOCK_SIDE_LIMIT: f32 = 4_194_304.0;
+
+/// floor(v) for |v| < 2²², exactly: v + 1.5·2²³ lies in [2²³, 2²⁴), where floats are the whole
+/// numbers, so the sum rounds v to a nearest whole number r (and r = sum − 1.5·2²³ exactly);
+/// then a step down where r > v. Baseline x86-64 has no rounding instruction (`f32::floor` is
+/// a libm call there) and `as i32` saturates lane by lane; this is three vector operations.
+#[inline(always)]
+fn floor_small(v: f32) -> f32 {
+    const SHIFT: f32 = 12_582_912.0;
+    let r = (v + SHIFT) - SHIFT;
+    if r > v {
+        r - 1.0
+    } else {
+        r
+    }
 }
 
 /// The four texels (columns x0, x1, rows y0, y1) and weights of one bilinear lookup, and the
@@ -502,7 +516,7 @@ struct Taps {
 }
 
 /// The [`Taps`] of a block of [`LOOKUP_BLOCK`] lookups, field by field (so that they are
-/// written four lanes at a time).
+/// written a vector of lanes at a time).
 struct TapBlock {
     x0: [i32; LOOKUP_BLOCK],
     x1: [i32; LOOKUP_BLOCK],
@@ -523,6 +537,47 @@ impl Default for TapBlock {
             tx: [0.0; LOOKUP_BLOCK],
             ty: [0.0; LOOKUP_BLOCK],
             scale: [0.0; LOOKUP_BLOCK],
+        }
+    }
+}
+
+/// The taps of a block of lat-long lookups — [`EnvMap::latlong_tap`] of each direction — as
+/// a [`pulp::WithSimd`] operation: [`pulp::Arch::dispatch`] runs it compiled for the widest
+/// vector instructions the CPU has (AVX-512 or AVX2 with FMA, detected at run time; else the
+/// baseline's SSE2), where the loop vectorises 16, 8 or 4 lookups wide. The same arithmetic in
+/// every lane and on every path (no FMA contraction), so the taps are the same bits on any
+/// CPU.
+struct LatLongTaps<'a> {
+    map: &'a EnvMap,
+    dirs: &'a [Vec3],
+    taps: &'a mut TapBlock,
+}
+
+impl pulp::WithSimd for LatLongTaps<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        // The directions as coordinate arrays padded with +Z, so that the loop below runs a
+        // whole block: a fixed count of lanes, whole vectors, no remainder.
+        let (mut xs, mut ys, mut zs) = (
+            [0.0; LOOKUP_BLOCK],
+            [0.0; LOOKUP_BLOCK],
+            [1.0; LOOKUP_BLOCK],
+        );
+        for ((d, x), (y, z)) in self
+            .dirs
+            .iter()
+            .zip(&mut xs)
+            .zip(ys.iter_mut().zip(&mut zs))
+        {
+            (*x, *y, *z) = (d.x, d.y, d.z);
+        }
+        let t = self.taps;
+        for i in 0..LOOKUP_BLOCK {
+            let tap = self.map.latlong_tap(Vec3::new(xs[i], ys[i], zs[i]));
+            (t.x0[i], t.x1[i], t.y0[i], t.y1[i]) = (tap.x0, tap.x1, tap.y0, tap.y1);
+            (t.tx[i], t.ty[i], t.scale[i]) = (tap.tx, tap.ty, tap.scale);
         }
     }
 }
@@ -603,6 +658,7 @@ impl Environment {
             intensity,
             rotation: rotation_deg.to_radians().sin_cos(),
             sampler,
+            simd: pulp::Arch::new(),
         }))
     }
 
@@ -621,18 +677,23 @@ impl Environment {
     }
 
     /// [`radiance`](Self::radiance) of every direction of `dirs` into `out` (of the same
-    /// length). Lat-long maps work in blocks of [`LOOKUP_BLOCK`]: the block's directions are
-    /// copied into coordinate arrays, the bilinear taps of the whole block are computed from
-    /// them four at a time in SIMD (rotation, validity, (u, v), texel columns and rows with
-    /// their wrapping and clamping, weights), then its bilinear lookups run — independent
-    /// loads, so that the processor overlaps their cache misses (the texels of a large map are
-    /// rarely in cache for scattered directions). The result equals `radiance` up to f32
-    /// rounding.
+    /// length). Lat-long maps (below [`BLOCK_SIDE_LIMIT`] texels a side) work in blocks of
+    /// [`LOOKUP_BLOCK`]: the bilinear taps of the whole block (rotation, validity, (u, v),
+    /// texel columns and rows with their wrapping and clamping, weights) are computed as one
+    /// loop run as wide as the CPU's vectors go ([`LatLongTaps`]), then its bilinear lookups
+    /// run — independent loads, so that the processor overlaps their cache misses (the texels
+    /// of a large map are rarely in cache for scattered directions). The result equals
+    /// `radiance` up to f32 rounding.
     pub fn radiance_many(&self, dirs: &[Vec3], out: &mut [Vec3]) {
         assert_eq!(dirs.len(), out.len(), "one output per direction");
         let map = match self {
             Environment::Constant(c) => return out.fill(*c),
-            Environment::Map(map) if map.mapping == Mapping::LatLong => map,
+            Environment::Map(map)
+                if map.mapping == Mapping::LatLong
+                    && map.image.size.max_element() < BLOCK_SIDE_LIMIT =>
+            {
+                map
+            }
             Environment::Map(_) => {
                 for (d, o) in dirs.iter().zip(out.iter_mut()) {
                     *o = self.radiance(*d);
@@ -641,24 +702,14 @@ impl Environment {
             }
         };
         let image = &map.image;
+        let mut taps = TapBlock::default();
         for (dirs, out) in dirs.chunks(LOOKUP_BLOCK).zip(out.chunks_mut(LOOKUP_BLOCK)) {
-            // The block's directions as coordinate arrays, padded with +Z.
-            let (mut xs, mut ys, mut zs) = (
-                [0.0f32; LOOKUP_BLOCK],
-                [0.0f32; LOOKUP_BLOCK],
-                [1.0f32; LOOKUP_BLOCK],
-            );
-            for (i, d) in dirs.iter().enumerate() {
-                (xs[i], ys[i], zs[i]) = (d.x, d.y, d.z);
-            }
-            // The bilinear taps of every lookup, four at a time.
-            let mut taps = TapBlock::default();
-            for i in (0..dirs.len()).step_by(4) {
-                let x = Vec4::from_slice(&xs[i..i + 4]);
-                let y = Vec4::from_slice(&ys[i..i + 4]);
-                let z = Vec4::from_slice(&zs[i..i + 4]);
-                map.latlong_taps4(x, y, z, &mut taps, i);
-            }
+            // The bilinear taps of every lookup, several lanes at a time, then the texels.
+            map.simd.dispatch(LatLongTaps {
+                map,
+                dirs,
+                taps: &mut taps,
+            });
             for (j, o) in out.iter_mut().enumerate() {
                 *o = image.fetch(&taps.get(j)).into();
             }
@@ -722,53 +773,50 @@ impl EnvMap {
         self.intensity
     }
 
-    /// The bilinear taps of the lat-long lookups of four world directions (x, y, z per
-    /// lane), into lookups `i..i + 4` of `taps`: the map's rotation, [`latlong::dir_to_uv4`],
-    /// texel coordinates p = uv · size − ½, then the four texels around p, wrapped in u and
-    /// clamped in v (whole numbers in [0, size), made integers by [`whole_to_i32`] where the
-    /// image is below 2²³ texels a side), and the weights, all lane-parallel. A zero or
-    /// non-finite direction gets scale 0 (black) and the taps of the image centre.
-    #[inline]
-    fn latlong_taps4(&self, x: Vec4, y: Vec4, z: Vec4, taps: &mut TapBlock, i: usize) {
-        let zero = Vec4::ZERO;
-        let finite = x.is_finite_mask() & y.is_finite_mask() & z.is_finite_mask();
-        let null = x.cmpeq(zero) & y.cmpeq(zero) & z.cmpeq(zero);
+    /// The bilinear taps of the lat-long lookup of a world direction: the map's rotation,
+    /// [`latlong::dir_to_uv`], texel coordinates p = uv · size − ½, then the four texels around
+    /// p, wrapped in u and clamped in v (whole numbers in [0, size), made integers by
+    /// [`whole_to_i32`]; the image is below [`BLOCK_SIDE_LIMIT`] texels a side), and the
+    /// weights. A zero or non-finite direction gets scale 0 (black) and the taps of the image
+    /// centre.
+    /// Branch-free, so that [`LatLongTaps`]' loop over a block of lookups vectorises.
+    #[inline(always)]
+    fn latlong_tap(&self, d: Vec3) -> Taps {
+        let (x, y, z) = (d.x, d.y, d.z);
+        let finite = x.is_finite() & y.is_finite() & z.is_finite();
+        let null = (x == 0.0) & (y == 0.0) & (z == 0.0);
         let valid = finite & !null;
         let (lx, lz) = self.rotate_to_local(x, z);
-        let (u, v) = latlong::dir_to_uv4(lx, y, lz);
-        let half = Vec4::splat(0.5);
-        let (u, v) = (Vec4::select(valid, u, half), Vec4::select(valid, v, half));
-        let size = self.image.size;
-        let (w, h) = (Vec4::splat(size.x), Vec4::splat(size.y));
-        let (px, py) = (u * w - half, v * h - half);
-        let (fx, fy) = (px.floor(), py.floor());
+        let uv = latlong::dir_to_uv(Vec3::new(lx, y, lz));
+        let (u, v) = if valid { (uv.x, uv.y) } else { (0.5, 0.5) };
+        let (w, h) = (self.image.size.x, self.image.size.y);
+        let (px, py) = (u * w - 0.5, v * h - 0.5);
+        let (fx, fy) = (floor_small(px), floor_small(py));
         let (tx, ty) = (px - fx, py - fy);
         // p ∈ [−½, size − ½]: the column left of p is −1 (wrapping to w − 1) up to w − 1.
-        let x0 = Vec4::select(fx.cmplt(zero), fx + w, fx);
-        let x1 = x0 + Vec4::ONE;
-        let x1 = Vec4::select(x1.cmpge(w), x1 - w, x1);
-        let top = h - Vec4::ONE;
-        let (y0, y1) = (fy.max(zero).min(top), (fy + Vec4::ONE).max(zero).min(top));
-        let scale = Vec4::select(valid, Vec4::splat(self.intensity), zero);
-        let ((x0, x1), (y0, y1)) = if size.max_element() < WHOLE_BIAS {
-            (
-                (whole_to_i32(x0), whole_to_i32(x1)),
-                (whole_to_i32(y0), whole_to_i32(y1)),
-            )
-        } else {
-            (
-                (x0.as_ivec4().to_array(), x1.as_ivec4().to_array()),
-                (y0.as_ivec4().to_array(), y1.as_ivec4().to_array()),
-            )
+        let x0 = if fx < 0.0 { fx + w } else { fx };
+        let x1 = x0 + 1.0;
+        let x1 = if x1 >= w { x1 - w } else { x1 };
+        let top = h - 1.0;
+        // max(·, 0) then min(·, top), as selects (no NaN here: p is finite).
+        let rows = |v: f32| {
+            let v = if v > 0.0 { v } else { 0.0 };
+            if v < top {
+                v
+            } else {
+                top
+            }
         };
-        let lanes = i..i + 4;
-        taps.x0[lanes.clone()].copy_from_slice(&x0);
-        taps.x1[lanes.clone()].copy_from_slice(&x1);
-        taps.y0[lanes.clone()].copy_from_slice(&y0);
-        taps.y1[lanes.clone()].copy_from_slice(&y1);
-        tx.write_to_slice(&mut taps.tx[lanes.clone()]);
-        ty.write_to_slice(&mut taps.ty[lanes.clone()]);
-        scale.write_to_slice(&mut taps.scale[lanes]);
+        let (y0, y1) = (rows(fy), rows(fy + 1.0));
+        Taps {
+            x0: whole_to_i32(x0),
+            x1: whole_to_i32(x1),
+            y0: whole_to_i32(y0),
+            y1: whole_to_i32(y1),
+            tx,
+            ty,
+            scale: if valid { self.intensity } else { 0.0 },
+        }
     }
 
     /// World → map frame: rotate by −rotation about +Y.
@@ -1239,8 +1287,83 @@ mod tests {
         values.extend((0..4000).map(|_| rng.next_u32() & top));
         for v in values.chunks(4) {
             let v: [u32; 4] = std::array::from_fn(|i| v.get(i).copied().unwrap_or(5));
-            let got = whole_to_i32(Vec4::from_array(v.map(|x| x as f32)));
+            let got = v.map(|x| whole_to_i32(x as f32));
             assert_eq!(got, v.map(|x| x as i32));
+        }
+    }
+
+    /// The block's taps are the same bits whichever vector instructions compute them — the
+    /// baseline's, AVX2 and AVX-512 where this CPU has them — and equal
+    /// [`EnvMap::latlong_tap`] of each direction alone; invalid directions included.
+    #[test]
+    fn latlong_taps_are_the_same_on_every_instruction_set() {
+        use pulp::{Simd, WithSimd};
+        let env = map(ramp_image(), Mapping::LatLong, 73.0);
+        let Environment::Map(map) = &env else {
+            unreachable!()
+        };
+        let mut rng = TestRng(11);
+        let mut dirs: Vec<Vec3> = (0..LOOKUP_BLOCK).map(|_| rng.dir() * 2.5).collect();
+        dirs[3] = Vec3::ZERO;
+        dirs[9] = Vec3::new(f32::NAN, 0.0, 1.0);
+        dirs[10] = Vec3::new(0.0, f32::INFINITY, 0.0);
+        dirs[20] = Vec3::NEG_Y;
+        dirs[21] = Vec3::new(1e-6, 0.3, 1.0);
+        dirs[22] = Vec3::new(-1e-6, -0.3, 1.0);
+        let fields = |t: &TapBlock, n: usize| -> Vec<[u32; 7]> {
+            (0..n)
+                .map(|j| {
+                    let q = t.get(j);
+                    [
+                        q.x0 as u32,
+                        q.x1 as u32,
+                        q.y0 as u32,
+                        q.y1 as u32,
+                        q.tx.to_bits(),
+                        q.ty.to_bits(),
+                        q.scale.to_bits(),
+                    ]
+                })
+                .collect()
+        };
+        for n in [LOOKUP_BLOCK, 37, 1] {
+            let dirs = &dirs[..n];
+            let alone: Vec<[u32; 7]> = dirs
+                .iter()
+                .map(|d| {
+                    let q = map.latlong_tap(*d);
+                    [
+                        q.x0 as u32,
+                        q.x1 as u32,
+                        q.y0 as u32,
+                        q.y1 as u32,
+                        q.tx.to_bits(),
+                        q.ty.to_bits(),
+                        q.scale.to_bits(),
+                    ]
+                })
+                .collect();
+            let run = |f: &dyn Fn(LatLongTaps<'_>)| {
+                let mut taps = TapBlock::default();
+                f(LatLongTaps {
+                    map,
+                    dirs,
+                    taps: &mut taps,
+                });
+                fields(&taps, n)
+            };
+            assert_eq!(
+                run(&|op| op.with_simd(pulp::Scalar)),
+                alone,
+                "baseline, {n}"
+            );
+            if let Some(simd) = pulp::x86::V3::try_new() {
+                assert_eq!(run(&|op| Simd::vectorize(simd, op)), alone, "AVX2, {n}");
+            }
+            if let Some(simd) = pulp::x86::V4::try_new() {
+                assert_eq!(run(&|op| Simd::vectorize(simd, op)), alone, "AVX-512, {n}");
+            }
+            assert_eq!(run(&|op| map.simd.dispatch(op)), alone, "dispatched, {n}");
         }
     }
 
