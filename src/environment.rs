@@ -31,7 +31,7 @@ use std::fs::File;
 use std::io::BufReader;
 use std::path::{Path, PathBuf};
 
-use glam::{Vec2, Vec3, Vec3A};
+use glam::{Vec2, Vec3, Vec3A, Vec4};
 
 use crate::{Error, Result};
 
@@ -198,15 +198,15 @@ const ATAN_COEFFICIENTS: [f32; 8] = [
 
 /// A linear-RGB image held in memory, row 0 at the top. Every texel is finite and ≥ 0.
 ///
-/// Texels are stored as [`Vec3A`] (16-byte aligned) so that the bilinear lerps are single SIMD
-/// operations.
+/// Texels are stored as four floats (R, G, B, 0: 16 bytes) so that a texel is one SIMD load
+/// for the bilinear lerps, and one channel one gathered float for the block lookups.
 #[derive(Clone, PartialEq)]
 pub struct EnvImage {
     width: usize,
     height: usize,
     /// `width` and `height` as f32, for the lookups.
     size: Vec2,
-    texels: Vec<Vec3A>,
+    texels: Vec<[f32; 4]>,
 }
 
 impl fmt::Debug for EnvImage {
@@ -276,7 +276,8 @@ impl EnvImage {
 
     /// Texel (x, y), row 0 at the top; `None` outside the image.
     pub fn texel(&self, x: usize, y: usize) -> Option<Vec3> {
-        (x < self.width && y < self.height).then(|| self.texels[y * self.width + x].into())
+        (x < self.width && y < self.height)
+            .then(|| Vec4::from_array(self.texels[y * self.width + x]).truncate())
     }
 
     fn checked(width: usize, height: usize, texels: Vec<Vec3>) -> Result<Self, String> {
@@ -300,7 +301,7 @@ impl EnvImage {
             size: Vec2::new(width as f32, height as f32),
             texels: texels
                 .into_iter()
-                .map(|t| Vec3A::from(t.max(Vec3::ZERO)))
+                .map(|t| t.max(Vec3::ZERO).extend(0.0).to_array())
                 .collect(),
         })
     }
@@ -355,10 +356,10 @@ impl EnvImage {
         let column = |x: i32| (x as usize).min(w - 1);
         let (r0, r1) = (row(tap.y0), row(tap.y1));
         let (x0, x1) = (column(tap.x0), column(tap.x1));
-        let t = &self.texels;
-        let top = t[r0 + x0].lerp(t[r0 + x1], tap.tx);
-        let bottom = t[r1 + x0].lerp(t[r1 + x1], tap.tx);
-        tap.scale * top.lerp(bottom, tap.ty)
+        let t = |k: usize| Vec4::from_array(self.texels[k]);
+        let top = t(r0 + x0).lerp(t(r0 + x1), tap.tx);
+        let bottom = t(r1 + x0).lerp(t(r1 + x1), tap.tx);
+        Vec3A::from_vec4(tap.scale * top.lerp(bottom, tap.ty))
     }
 }
 
@@ -515,56 +516,28 @@ struct Taps {
     scale: f32,
 }
 
-/// The [`Taps`] of a block of [`LOOKUP_BLOCK`] lookups, field by field (so that they are
-/// written a vector of lanes at a time).
-struct TapBlock {
-    x0: [i32; LOOKUP_BLOCK],
-    x1: [i32; LOOKUP_BLOCK],
-    y0: [i32; LOOKUP_BLOCK],
-    y1: [i32; LOOKUP_BLOCK],
-    tx: [f32; LOOKUP_BLOCK],
-    ty: [f32; LOOKUP_BLOCK],
-    scale: [f32; LOOKUP_BLOCK],
-}
-
-impl Default for TapBlock {
-    fn default() -> Self {
-        TapBlock {
-            x0: [0; LOOKUP_BLOCK],
-            x1: [0; LOOKUP_BLOCK],
-            y0: [0; LOOKUP_BLOCK],
-            y1: [0; LOOKUP_BLOCK],
-            tx: [0.0; LOOKUP_BLOCK],
-            ty: [0.0; LOOKUP_BLOCK],
-            scale: [0.0; LOOKUP_BLOCK],
-        }
-    }
-}
-
-/// The taps of a block of lat-long lookups — [`EnvMap::latlong_tap`] of each direction — as
-/// a [`pulp::WithSimd`] operation: [`pulp::Arch::dispatch`] runs it compiled for the widest
-/// vector instructions the CPU has (AVX-512 or AVX2 with FMA, detected at run time; else the
-/// baseline's SSE2), where the loop vectorises 16, 8 or 4 lookups wide. The same arithmetic in
-/// every lane and on every path (no FMA contraction), so the taps are the same bits on any
-/// CPU.
-struct LatLongTaps<'a> {
+/// A block of lat-long lookups — [`EnvMap::latlong_tap`] and [`EnvImage::fetch`] of each
+/// direction — as a [`pulp::WithSimd`] operation: [`pulp::Arch::dispatch`] runs it compiled for
+/// the widest vector instructions the CPU has (AVX-512 or AVX2 with FMA, detected at run time;
+/// else the baseline's SSE2), where its loops vectorise 16, 8 or 4 lookups wide (the texels
+/// gathered). The same arithmetic in every lane and on every path (no FMA contraction), so the
+/// result is the same bits on any CPU.
+struct LatLongBlock<'a> {
     map: &'a EnvMap,
+    /// At most [`LOOKUP_BLOCK`] directions, and their radiance.
     dirs: &'a [Vec3],
-    taps: &'a mut TapBlock,
+    out: &'a mut [Vec3],
 }
 
-impl pulp::WithSimd for LatLongTaps<'_> {
+impl pulp::WithSimd for LatLongBlock<'_> {
     type Output = ();
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) {
-        // The directions as coordinate arrays padded with +Z, so that the loop below runs a
+        const B: usize = LOOKUP_BLOCK;
+        // The directions as coordinate arrays padded with +Z, so that the loops below run a
         // whole block: a fixed count of lanes, whole vectors, no remainder.
-        let (mut xs, mut ys, mut zs) = (
-            [0.0; LOOKUP_BLOCK],
-            [0.0; LOOKUP_BLOCK],
-            [1.0; LOOKUP_BLOCK],
-        );
+        let (mut xs, mut ys, mut zs) = ([0.0; B], [0.0; B], [1.0; B]);
         for ((d, x), (y, z)) in self
             .dirs
             .iter()
@@ -573,27 +546,41 @@ impl pulp::WithSimd for LatLongTaps<'_> {
         {
             (*x, *y, *z) = (d.x, d.y, d.z);
         }
-        let t = self.taps;
-        for i in 0..LOOKUP_BLOCK {
+        // The taps, field by field.
+        let (mut x0, mut x1, mut y0, mut y1) = ([0i32; B], [0i32; B], [0i32; B], [0i32; B]);
+        let (mut tx, mut ty, mut scale) = ([0.0f32; B], [0.0f32; B], [0.0f32; B]);
+        for i in 0..B {
             let tap = self.map.latlong_tap(Vec3::new(xs[i], ys[i], zs[i]));
-            (t.x0[i], t.x1[i], t.y0[i], t.y1[i]) = (tap.x0, tap.x1, tap.y0, tap.y1);
-            (t.tx[i], t.ty[i], t.scale[i]) = (tap.tx, tap.ty, tap.scale);
+            (x0[i], x1[i], y0[i], y1[i]) = (tap.x0, tap.x1, tap.y0, tap.y1);
+            (tx[i], ty[i], scale[i]) = (tap.tx, tap.ty, tap.scale);
         }
-    }
-}
-
-impl TapBlock {
-    /// Lookup `j`'s taps.
-    #[inline]
-    fn get(&self, j: usize) -> Taps {
-        Taps {
-            x0: self.x0[j],
-            x1: self.x1[j],
-            y0: self.y0[j],
-            y1: self.y1[j],
-            tx: self.tx[j],
-            ty: self.ty[j],
-            scale: self.scale[j],
+        // The bilinear blends, channel by channel: EnvImage::fetch, lane-parallel.
+        let image = &self.map.image;
+        let texels = &image.texels[..];
+        let (w, h) = (image.width, image.height);
+        let Some(last) = texels.len().checked_sub(1) else {
+            return;
+        };
+        let (mut r, mut g, mut b) = ([0.0f32; B], [0.0f32; B], [0.0f32; B]);
+        for i in 0..B {
+            let row = |y: i32| (y as u32 as usize).min(h - 1) * w;
+            let column = |x: i32| (x as u32 as usize).min(w - 1);
+            let (r0, r1) = (row(y0[i]), row(y1[i]));
+            let (c0, c1) = (column(x0[i]), column(x1[i]));
+            let at = |k: usize| texels[k.min(last)];
+            let (a, p, c, d) = (at(r0 + c0), at(r0 + c1), at(r1 + c0), at(r1 + c1));
+            let (fx, fy, s) = (tx[i], ty[i], scale[i]);
+            let lerp = |u: f32, v: f32, f: f32| u * (1.0 - f) + v * f;
+            let blend =
+                |u: f32, v: f32, q: f32, t: f32| s * lerp(lerp(u, v, fx), lerp(q, t, fx), fy);
+            (r[i], g[i], b[i]) = (
+                blend(a[0], p[0], c[0], d[0]),
+                blend(a[1], p[1], c[1], d[1]),
+                blend(a[2], p[2], c[2], d[2]),
+            );
+        }
+        for (j, o) in self.out.iter_mut().enumerate().take(B) {
+            *o = Vec3::new(r[j], g[j], b[j]);
         }
     }
 }
@@ -701,18 +688,8 @@ impl Environment {
                 return;
             }
         };
-        let image = &map.image;
-        let mut taps = TapBlock::default();
         for (dirs, out) in dirs.chunks(LOOKUP_BLOCK).zip(out.chunks_mut(LOOKUP_BLOCK)) {
-            // The bilinear taps of every lookup, several lanes at a time, then the texels.
-            map.simd.dispatch(LatLongTaps {
-                map,
-                dirs,
-                taps: &mut taps,
-            });
-            for (j, o) in out.iter_mut().enumerate() {
-                *o = image.fetch(&taps.get(j)).into();
-            }
+            map.simd.dispatch(LatLongBlock { map, dirs, out });
         }
     }
 
@@ -1001,7 +978,11 @@ impl Sampler {
 /// has a positive weight), times the texel's solid angle ∝ (cos θ_top − cos θ_bottom).
 fn latlong_weights(image: &EnvImage) -> Vec<f32> {
     let (w, h) = (image.width as i64, image.height as i64);
-    let lum: Vec<f32> = image.texels.iter().map(|&t| luminance(t.into())).collect();
+    let lum: Vec<f32> = image
+        .texels
+        .iter()
+        .map(|&t| luminance(Vec4::from_array(t).truncate()))
+        .collect();
     let at = |x: i64, y: i64| lum[(y.clamp(0, h - 1) * w + x.rem_euclid(w)) as usize];
     let tent = |f: &dyn Fn(i64) -> f32, i: i64| 0.125 * f(i - 1) + 0.75 * f(i) + 0.125 * f(i + 1);
     let mut weights = Vec::with_capacity(lum.len());
@@ -1292,11 +1273,12 @@ mod tests {
         }
     }
 
-    /// The block's taps are the same bits whichever vector instructions compute them — the
-    /// baseline's, AVX2 and AVX-512 where this CPU has them — and equal
-    /// [`EnvMap::latlong_tap`] of each direction alone; invalid directions included.
+    /// A block of lookups gives the same bits whichever vector instructions compute it — the
+    /// baseline's, AVX2 and AVX-512 where this CPU has them — equal to
+    /// [`EnvMap::latlong_tap`] and [`EnvImage::fetch`] of each direction alone; invalid
+    /// directions and the seam included, and blocks shorter than [`LOOKUP_BLOCK`].
     #[test]
-    fn latlong_taps_are_the_same_on_every_instruction_set() {
+    fn latlong_blocks_are_the_same_on_every_instruction_set() {
         use pulp::{Simd, WithSimd};
         let env = map(ramp_image(), Mapping::LatLong, 73.0);
         let Environment::Map(map) = &env else {
@@ -1310,48 +1292,26 @@ mod tests {
         dirs[20] = Vec3::NEG_Y;
         dirs[21] = Vec3::new(1e-6, 0.3, 1.0);
         dirs[22] = Vec3::new(-1e-6, -0.3, 1.0);
-        let fields = |t: &TapBlock, n: usize| -> Vec<[u32; 7]> {
-            (0..n)
-                .map(|j| {
-                    let q = t.get(j);
-                    [
-                        q.x0 as u32,
-                        q.x1 as u32,
-                        q.y0 as u32,
-                        q.y1 as u32,
-                        q.tx.to_bits(),
-                        q.ty.to_bits(),
-                        q.scale.to_bits(),
-                    ]
-                })
-                .collect()
+        let bits = |v: &[Vec3]| -> Vec<[u32; 3]> {
+            v.iter().map(|c| c.to_array().map(f32::to_bits)).collect()
         };
         for n in [LOOKUP_BLOCK, 37, 1] {
             let dirs = &dirs[..n];
-            let alone: Vec<[u32; 7]> = dirs
+            let alone: Vec<Vec3> = dirs
                 .iter()
-                .map(|d| {
-                    let q = map.latlong_tap(*d);
-                    [
-                        q.x0 as u32,
-                        q.x1 as u32,
-                        q.y0 as u32,
-                        q.y1 as u32,
-                        q.tx.to_bits(),
-                        q.ty.to_bits(),
-                        q.scale.to_bits(),
-                    ]
-                })
+                .map(|d| map.image.fetch(&map.latlong_tap(*d)).into())
                 .collect();
-            let run = |f: &dyn Fn(LatLongTaps<'_>)| {
-                let mut taps = TapBlock::default();
-                f(LatLongTaps {
+            assert!(alone.iter().any(|c| *c != alone[0]) || n == 1);
+            let run = |f: &dyn Fn(LatLongBlock<'_>)| {
+                let mut out = vec![Vec3::splat(-1.0); n];
+                f(LatLongBlock {
                     map,
                     dirs,
-                    taps: &mut taps,
+                    out: &mut out,
                 });
-                fields(&taps, n)
+                bits(&out)
             };
+            let alone = bits(&alone);
             assert_eq!(
                 run(&|op| op.with_simd(pulp::Scalar)),
                 alone,
@@ -1723,7 +1683,7 @@ mod tests {
         let pixels: Vec<image::Rgb<f32>> = image
             .texels
             .iter()
-            .map(|t| image::Rgb([t.x, t.y, t.z]))
+            .map(|t| image::Rgb([t[0], t[1], t[2]]))
             .collect();
         let file = std::io::BufWriter::new(File::create(path).unwrap());
         image::codecs::hdr::HdrEncoder::new(file)
