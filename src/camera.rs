@@ -1,7 +1,7 @@
 //! The pinhole camera.
 
 use crate::accel::{Ray, Shape};
-use glam::{Vec3, Vec4};
+use glam::Vec3;
 
 /// A pinhole camera: eye position, look-at target, up vector and vertical field of view.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -143,25 +143,25 @@ pub struct RayGen {
 impl RayGen {
     /// The ray through film position `(x, y)` in pixels (`(0, 0)` is the top-left corner of the
     /// top-left pixel; pixel centres are at half-integers). The direction is normalised.
-    #[inline]
+    #[inline(always)]
     pub fn ray(&self, x: f32, y: f32) -> Ray {
-        let d = (self.corner + x * self.dx + y * self.dy).normalize();
-        Ray::new(self.origin, d)
+        Ray::new(self.origin, self.direction(x, y))
     }
 
-    /// [`ray`](Self::ray) for four film positions at once, the normalisation in SIMD (one
-    /// square root and one division for the four).
-    #[inline]
-    pub fn rays4(&self, x: Vec4, y: Vec4) -> [Ray; 4] {
-        let axis = |c: usize| Vec4::splat(self.corner[c]) + x * self.dx[c] + y * self.dy[c];
-        let (dx, dy, dz) = (axis(0), axis(1), axis(2));
-        let inv = Vec4::ONE / (dx * dx + dy * dy + dz * dz).sqrt();
-        let (dx, dy, dz) = (
-            (dx * inv).to_array(),
-            (dy * inv).to_array(),
-            (dz * inv).to_array(),
-        );
-        std::array::from_fn(|l| Ray::new(self.origin, Vec3::new(dx[l], dy[l], dz[l])))
+    /// The direction of [`ray`](Self::ray): `corner + x·dx + y·dy`, normalised — written out
+    /// per component, the operations of glam's `Vec3` arithmetic and `normalize` in their
+    /// order, so that a loop of them vectorises.
+    #[inline(always)]
+    pub fn direction(&self, x: f32, y: f32) -> Vec3 {
+        let axis = |k: usize| self.corner[k] + x * self.dx[k] + y * self.dy[k];
+        let (a, b, c) = (axis(0), axis(1), axis(2));
+        let r = 1.0 / (a * a + b * b + c * c).sqrt();
+        Vec3::new(a * r, b * r, c * r)
+    }
+
+    /// The eye: every camera ray's origin.
+    pub fn origin(&self) -> Vec3 {
+        self.origin
     }
 
     /// The camera's viewing direction.
@@ -429,8 +429,10 @@ impl FilmRect {
 mod tests {
     use super::*;
 
+    /// [`RayGen::direction`], written out per component, is glam's `normalize` of
+    /// `corner + x·dx + y·dy` bit for bit.
     #[test]
-    fn four_rays_at_once_equal_single_rays() {
+    fn direction_is_glam_normalize_bit_for_bit() {
         let cam = Camera {
             origin: Vec3::new(1.0, 2.0, 5.0),
             target: Vec3::new(0.0, 0.5, 0.0),
@@ -438,18 +440,16 @@ mod tests {
             fov_deg: 40.0,
         };
         let g = cam.rays(640, 480);
-        let (x, y) = (
-            Vec4::new(0.0, 17.25, 320.5, 640.0),
-            Vec4::new(0.0, 400.75, 240.5, 480.0),
-        );
-        let four = g.rays4(x, y);
-        for l in 0..4 {
-            let one = g.ray(x[l], y[l]);
-            assert_eq!(four[l].origin, one.origin);
-            assert!(
-                four[l].dir.abs_diff_eq(one.dir, 1e-6),
-                "{l}: {four:?} vs {one:?}"
+        let mut rng = crate::rng::Rng::new(3, 4);
+        for _ in 0..10_000 {
+            let (x, y) = (rng.uniform() * 700.0 - 30.0, rng.uniform() * 520.0 - 20.0);
+            let want = (g.corner + x * g.dx + y * g.dy).normalize();
+            let got = g.ray(x, y);
+            assert_eq!(
+                got.dir.to_array().map(f32::to_bits),
+                want.to_array().map(f32::to_bits)
             );
+            assert_eq!(got.origin, g.origin());
         }
     }
 

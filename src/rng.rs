@@ -6,7 +6,7 @@
 //! XSH-RR output), whose 64-bit state is seeded from a SplitMix64 hash of the key.
 
 /// SplitMix64 finaliser: a bijective 64-bit mix (Steele et al. 2014).
-#[inline]
+#[inline(always)]
 pub fn mix64(mut z: u64) -> u64 {
     z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -93,7 +93,7 @@ const MULT: u64 = 6_364_136_223_846_793_005;
 impl Rng {
     /// A generator for `stream` under `seed`. Different `(seed, stream)` pairs give independent
     /// sequences.
-    #[inline]
+    #[inline(always)]
     pub fn new(seed: u64, stream: u64) -> Self {
         let inc = (mix64(stream ^ 0xDA3E_39CB_94B9_5BDB) << 1) | 1;
         let mut rng = Rng { state: 0, inc };
@@ -119,12 +119,12 @@ impl Rng {
 
     /// [`for_sample`](Self::for_sample) of the pixel whose [`pixel_key`](Self::pixel_key) is
     /// `key`.
-    #[inline]
+    #[inline(always)]
     pub fn for_keyed_sample(seed: u64, key: u64, sample: u64) -> Self {
         Rng::new(seed, key ^ sample.wrapping_mul(0x9E37_79B9_7F4A_7C15))
     }
 
-    #[inline]
+    #[inline(always)]
     pub fn next_u32(&mut self) -> u32 {
         let old = self.state;
         self.state = old.wrapping_mul(MULT).wrapping_add(self.inc);
@@ -134,7 +134,7 @@ impl Rng {
     }
 
     /// A uniform float in `[0, 1)` (24 random bits, so 1.0 is never returned).
-    #[inline]
+    #[inline(always)]
     pub fn uniform(&mut self) -> f32 {
         (self.next_u32() >> 8) as f32 * (1.0 / 16_777_216.0)
     }
@@ -147,8 +147,21 @@ impl Rng {
         (hi | lo) as f64 * (1.0 / 9_007_199_254_740_992.0)
     }
 
+    /// The generator's state and stream increment ([`from_parts`](Self::from_parts) rebuilds
+    /// it): for keeping generators in lanes, one array per part.
+    #[inline(always)]
+    pub fn into_parts(self) -> (u64, u64) {
+        (self.state, self.inc)
+    }
+
+    /// The generator [`into_parts`](Self::into_parts) took apart.
+    #[inline(always)]
+    pub fn from_parts(state: u64, inc: u64) -> Self {
+        Rng { state, inc }
+    }
+
     /// Two uniform floats in `[0, 1)`.
-    #[inline]
+    #[inline(always)]
     pub fn uniform2(&mut self) -> (f32, f32) {
         (self.uniform(), self.uniform())
     }

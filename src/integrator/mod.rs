@@ -185,6 +185,88 @@ impl<'f> TileFilm<'f> {
     }
 }
 
+/// Lanes per chunk of [`CameraLanes`]: a chunk is one AVX-512 vector of `f32`s, two of AVX2,
+/// four of SSE2.
+const CAMERA_CHUNK: usize = 16;
+
+/// Chunks of [`CameraLanes`]: a batch's paths.
+const CAMERA_CHUNKS: usize = (BATCH_PIXELS * MAX_PASS_SPP).div_ceil(CAMERA_CHUNK);
+
+/// A batch's camera paths in lanes (path k is lane k % [`CAMERA_CHUNK`] of chunk
+/// k / [`CAMERA_CHUNK`]): what [`CameraStart`] starts them from, and what it makes.
+struct CameraLanes {
+    /// [`Rng::pixel_key`] of the path's pixel, and its sample number.
+    key: [[u64; CAMERA_CHUNK]; CAMERA_CHUNKS],
+    sample: [[u64; CAMERA_CHUNK]; CAMERA_CHUNKS],
+    /// The film stratum: its corner (pixel plus offset) and size.
+    x: [[f32; CAMERA_CHUNK]; CAMERA_CHUNKS],
+    y: [[f32; CAMERA_CHUNK]; CAMERA_CHUNKS],
+    size: [[f32; CAMERA_CHUNK]; CAMERA_CHUNKS],
+    /// Spectral mode: the hero wavelength's stratum.
+    stratum: [u32; CAMERA_CHUNK * CAMERA_CHUNKS],
+    /// The path's generator after its film jitter ([`Rng::into_parts`]), and its camera
+    /// ray's direction.
+    state: [[u64; CAMERA_CHUNK]; CAMERA_CHUNKS],
+    inc: [[u64; CAMERA_CHUNK]; CAMERA_CHUNKS],
+    dx: [[f32; CAMERA_CHUNK]; CAMERA_CHUNKS],
+    dy: [[f32; CAMERA_CHUNK]; CAMERA_CHUNKS],
+    dz: [[f32; CAMERA_CHUNK]; CAMERA_CHUNKS],
+}
+
+impl CameraLanes {
+    fn new() -> Box<Self> {
+        Box::new(CameraLanes {
+            key: [[0; CAMERA_CHUNK]; CAMERA_CHUNKS],
+            sample: [[0; CAMERA_CHUNK]; CAMERA_CHUNKS],
+            x: [[0.0; CAMERA_CHUNK]; CAMERA_CHUNKS],
+            y: [[0.0; CAMERA_CHUNK]; CAMERA_CHUNKS],
+            size: [[0.0; CAMERA_CHUNK]; CAMERA_CHUNKS],
+            stratum: [0; CAMERA_CHUNK * CAMERA_CHUNKS],
+            state: [[0; CAMERA_CHUNK]; CAMERA_CHUNKS],
+            inc: [[0; CAMERA_CHUNK]; CAMERA_CHUNKS],
+            dx: [[0.0; CAMERA_CHUNK]; CAMERA_CHUNKS],
+            dy: [[0.0; CAMERA_CHUNK]; CAMERA_CHUNKS],
+            dz: [[0.0; CAMERA_CHUNK]; CAMERA_CHUNKS],
+        })
+    }
+}
+
+/// The camera paths of a batch, lane-parallel, as a [`pulp::WithSimd`] operation (dispatched
+/// to AVX-512, AVX2 or the baseline's SSE2, like the environment's block lookups): per path its
+/// generator ([`Rng::for_keyed_sample`]), the film jitter it draws first, and the camera ray
+/// through the jittered position ([`RayGen::direction`]) — integer hashing and float
+/// arithmetic in the same order as one path alone, so the same bits.
+///
+/// [`RayGen::direction`]: crate::camera::RayGen::direction
+struct CameraStart<'a> {
+    raygen: &'a crate::camera::RayGen,
+    seed: u64,
+    /// Chunks in use (the last may be partly: its other lanes are computed and ignored).
+    chunks: usize,
+    lanes: &'a mut CameraLanes,
+}
+
+impl pulp::WithSimd for CameraStart<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let l = self.lanes;
+        for c in 0..self.chunks.min(CAMERA_CHUNKS) {
+            for i in 0..CAMERA_CHUNK {
+                let mut rng = Rng::for_keyed_sample(self.seed, l.key[c][i], l.sample[c][i]);
+                let (jx, jy) = rng.uniform2();
+                let size = l.size[c][i];
+                let d = self
+                    .raygen
+                    .direction(l.x[c][i] + jx * size, l.y[c][i] + jy * size);
+                (l.dx[c][i], l.dy[c][i], l.dz[c][i]) = (d.x, d.y, d.z);
+                (l.state[c][i], l.inc[c][i]) = rng.into_parts();
+            }
+        }
+    }
+}
+
 /// What [`Context::start_paths`] makes of the camera rays.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Start {
@@ -232,6 +314,8 @@ struct Batch<'m> {
     escapes: Vec<Escape>,
     escape_dirs: Vec<Vec3>,
     escape_rgb: Vec<Vec3>,
+    /// The camera paths' lanes ([`CameraStart`]).
+    camera: Box<CameraLanes>,
 }
 
 /// Renders `scene` with backend `accel`.
@@ -294,6 +378,7 @@ pub fn render<T: Traverse>(
         settings,
         raygen,
         in_view,
+        simd: pulp::Arch::new(),
         air_absorbs,
         strata: ((settings.spp as f64).sqrt() as u32).max(1),
         offset_floor,
@@ -354,6 +439,8 @@ struct Context<'a, T: Traverse> {
     ///
     /// [`RayGen::film_mask`]: crate::camera::RayGen::film_mask
     in_view: Option<FilmMask>,
+    /// The vector instructions the camera paths start on ([`CameraStart`]), detected once.
+    simd: pulp::Arch,
     /// Whether air absorbs at some wavelength: then the camera rays out of view, too, take
     /// the general path (which drops an escape through an absorbing medium).
     air_absorbs: bool,
@@ -405,6 +492,7 @@ impl<T: Traverse> Context<'_, T> {
                 escapes: Vec::with_capacity(2 * m),
                 escape_dirs: Vec::with_capacity(2 * m),
                 escape_rgb: Vec::with_capacity(2 * m),
+                camera: CameraLanes::new(),
             },
             tile: TileResult {
                 sum: Vec::with_capacity(n),
@@ -581,6 +669,9 @@ impl<T: Traverse> Context<'_, T> {
         let inv_spp = 1.0 / settings.spp as f32;
         batch.escapes.clear();
         batch.escape_dirs.clear();
+        // Per path, in lanes: the pixel's key, the sample, the film stratum's corner and size.
+        let lanes = &mut *batch.camera;
+        let mut k = 0;
         for &(x, y) in pixels {
             let pixel = y as u64 * w as u64 + x as u64;
             // Spectral mode: a per-pixel random order of the hero wavelength's strata.
@@ -589,34 +680,42 @@ impl<T: Traverse> Context<'_, T> {
                 crate::rng::Permutation::new(settings.spp, key)
             });
             let pixel_key = Rng::pixel_key(pixel);
-            // Film positions and random numbers per sample, then the rays four at a time.
-            let (mut fx, mut fy) = ([0.0f32; MAX_PASS_SPP], [0.0f32; MAX_PASS_SPP]);
-            for (i, (s, &(ox, oy, size))) in samples.clone().zip(strata).enumerate() {
-                let mut rng = Rng::for_keyed_sample(settings.seed, pixel_key, s as u64);
-                let (jx, jy) = rng.uniform2();
-                (fx[i], fy[i]) = (x as f32 + ox + jx * size, y as f32 + oy + jy * size);
+            for (s, &(ox, oy, size)) in samples.clone().zip(strata) {
+                let (c, i) = (k / CAMERA_CHUNK, k % CAMERA_CHUNK);
+                lanes.key[c][i] = pixel_key;
+                lanes.sample[c][i] = s as u64;
+                (lanes.x[c][i], lanes.y[c][i]) = (x as f32 + ox, y as f32 + oy);
+                lanes.size[c][i] = size;
                 if let Some(order) = &strata_order {
-                    // Hero wavelength stratified over the pixel's samples, in a per-pixel
-                    // random order of the strata (independent of the film stratum).
-                    let stratum = order.get(s);
-                    let u = (stratum as f32 + rng.uniform()) * inv_spp;
-                    batch.samples.push(LaneSample::new(u));
+                    lanes.stratum[k] = order.get(s);
                 }
-                if start == Start::Tracing {
-                    batch.rngs.push(rng);
-                }
+                k += 1;
             }
-            let n = samples.len();
-            for i in (0..n).step_by(4) {
-                let rays = self.raygen.rays4(
-                    Vec4::from_slice(&fx[i..i + 4]),
-                    Vec4::from_slice(&fy[i..i + 4]),
-                );
-                let rays = rays.into_iter().take(n - i);
-                match start {
-                    Start::Tracing => batch.rays.extend(rays),
-                    Start::Escaping => batch.escape_dirs.extend(rays.map(|r| r.dir)),
+        }
+        // Their random numbers and camera rays, lane-parallel.
+        self.simd.dispatch(CameraStart {
+            raygen: &self.raygen,
+            seed: settings.seed,
+            chunks: k.div_ceil(CAMERA_CHUNK),
+            lanes,
+        });
+        let eye = self.raygen.origin();
+        for j in 0..k {
+            let (c, i) = (j / CAMERA_CHUNK, j % CAMERA_CHUNK);
+            let mut rng = Rng::from_parts(lanes.state[c][i], lanes.inc[c][i]);
+            if spectral {
+                // Hero wavelength stratified over the pixel's samples, in a per-pixel random
+                // order of the strata (independent of the film stratum).
+                let u = (lanes.stratum[j] as f32 + rng.uniform()) * inv_spp;
+                batch.samples.push(LaneSample::new(u));
+            }
+            let dir = Vec3::new(lanes.dx[c][i], lanes.dy[c][i], lanes.dz[c][i]);
+            match start {
+                Start::Tracing => {
+                    batch.rngs.push(rng);
+                    batch.rays.push(Ray::new(eye, dir));
                 }
+                Start::Escaping => batch.escape_dirs.push(dir),
             }
         }
         // Every path starts with no radiance and its mode's lanes, and its camera ray (path k's
@@ -705,6 +804,84 @@ impl<T: Traverse> Context<'_, T> {
         );
         for ((seg, ray), hit) in wave.iter().zip(rays.iter()).zip(hits.iter()) {
             tracer.shade(seg, ray, *hit);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::Camera;
+    use pulp::{Simd, WithSimd};
+
+    /// The camera paths of a batch start the same bits whichever vector instructions compute
+    /// them — the baseline's, AVX2 and AVX-512 where this CPU has them — as one path alone:
+    /// [`Rng::for_keyed_sample`], its two jitter numbers, then [`RayGen::ray`].
+    ///
+    /// [`RayGen::ray`]: crate::camera::RayGen::ray
+    #[test]
+    fn camera_lanes_are_the_same_on_every_instruction_set() {
+        let cam = Camera {
+            origin: Vec3::new(1.0, 2.0, 5.0),
+            target: Vec3::new(0.0, 0.5, 0.0),
+            up: Vec3::Y,
+            fov_deg: 40.0,
+        };
+        let raygen = cam.rays(640, 480);
+        let seed = 0x5eed;
+        let mut draw = Rng::new(1, 2);
+        for n in [BATCH_PIXELS * MAX_PASS_SPP, 37, 1] {
+            let mut lanes = CameraLanes::new();
+            let mut alone = Vec::new();
+            for k in 0..n {
+                let (c, i) = (k / CAMERA_CHUNK, k % CAMERA_CHUNK);
+                let key = Rng::pixel_key(draw.next_u32() as u64);
+                let sample = (draw.next_u32() % 64) as u64;
+                let (x, y) = (draw.uniform() * 640.0, draw.uniform() * 480.0);
+                let size = 0.25 + draw.uniform();
+                (lanes.key[c][i], lanes.sample[c][i]) = (key, sample);
+                (lanes.x[c][i], lanes.y[c][i], lanes.size[c][i]) = (x, y, size);
+                let mut rng = Rng::for_keyed_sample(seed, key, sample);
+                let (jx, jy) = rng.uniform2();
+                let dir = raygen.ray(x + jx * size, y + jy * size).dir;
+                alone.push((rng.into_parts(), dir.to_array().map(f32::to_bits)));
+            }
+            let run = |f: &dyn Fn(CameraStart<'_>), lanes: &mut CameraLanes| {
+                f(CameraStart {
+                    raygen: &raygen,
+                    seed,
+                    chunks: n.div_ceil(CAMERA_CHUNK),
+                    lanes,
+                });
+                (0..n)
+                    .map(|k| {
+                        let (c, i) = (k / CAMERA_CHUNK, k % CAMERA_CHUNK);
+                        let d = [lanes.dx[c][i], lanes.dy[c][i], lanes.dz[c][i]];
+                        ((lanes.state[c][i], lanes.inc[c][i]), d.map(f32::to_bits))
+                    })
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(
+                run(&|op| op.with_simd(pulp::Scalar), &mut lanes),
+                alone,
+                "{n}"
+            );
+            if let Some(simd) = pulp::x86::V3::try_new() {
+                assert_eq!(
+                    run(&|op| Simd::vectorize(simd, op), &mut lanes),
+                    alone,
+                    "{n}"
+                );
+            }
+            if let Some(simd) = pulp::x86::V4::try_new() {
+                assert_eq!(
+                    run(&|op| Simd::vectorize(simd, op), &mut lanes),
+                    alone,
+                    "{n}"
+                );
+            }
+            let arch = pulp::Arch::new();
+            assert_eq!(run(&|op| arch.dispatch(op), &mut lanes), alone, "{n}");
         }
     }
 }
