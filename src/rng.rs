@@ -49,24 +49,7 @@ impl Permutation {
     pub fn get(&self, mut i: u32) -> u32 {
         let (w, key, n) = (self.mask, self.key, self.n);
         loop {
-            i ^= key;
-            i = i.wrapping_mul(0xe170_893d);
-            i ^= key >> 16;
-            i ^= (i & w) >> 4;
-            i ^= key >> 8;
-            i = i.wrapping_mul(0x0929_eb3f);
-            i ^= key >> 23;
-            i ^= (i & w) >> 1;
-            i = i.wrapping_mul(1 | key >> 27);
-            i = i.wrapping_mul(0x6935_fa69);
-            i ^= (i & w) >> 11;
-            i = i.wrapping_mul(0x74dc_b303);
-            i ^= (i & w) >> 2;
-            i = i.wrapping_mul(0x9e50_1cc3);
-            i ^= (i & w) >> 2;
-            i = i.wrapping_mul(0xc860_a3df);
-            i &= w;
-            i ^= i >> 5;
+            i = permutation_hash(i, key, w);
             if i < n {
                 // (i + key) mod n, with i and the rotation both below n (and no overflow for
                 // n ≥ 2³¹).
@@ -81,7 +64,38 @@ impl Permutation {
     }
 }
 
-/// PCG32 with a per-stream increment.
+/// Kensler's bijective hash of `i` on `0..=w` (`w` = a power of two minus 1) for `key`.
+#[inline(always)]
+fn permutation_hash(mut i: u32, key: u32, w: u32) -> u32 {
+    i ^= key;
+    i = i.wrapping_mul(0xe170_893d);
+    i ^= key >> 16;
+    i ^= (i & w) >> 4;
+    i ^= key >> 8;
+    i = i.wrapping_mul(0x0929_eb3f);
+    i ^= key >> 23;
+    i ^= (i & w) >> 1;
+    i = i.wrapping_mul(1 | key >> 27);
+    i = i.wrapping_mul(0x6935_fa69);
+    i ^= (i & w) >> 11;
+    i = i.wrapping_mul(0x74dc_b303);
+    i ^= (i & w) >> 2;
+    i = i.wrapping_mul(0x9e50_1cc3);
+    i ^= (i & w) >> 2;
+    i = i.wrapping_mul(0xc860_a3df);
+    i &= w;
+    i ^= i >> 5;
+    i
+}
+
+/// Element `i` of [`Permutation::new`]`(n, key)` for `n` a power of two (`mask` = n − 1):
+/// the hash maps `0..n` onto itself, so there is no cycle walking, and the rotation is a mask.
+/// Branch-free, for lanes.
+#[inline(always)]
+pub fn permutation_pow2(i: u32, key: u32, mask: u32) -> u32 {
+    permutation_hash(i, key, mask).wrapping_add(key & mask) & mask
+}
+
 #[derive(Debug, Clone)]
 pub struct Rng {
     state: u64,
@@ -228,6 +242,26 @@ mod tests {
         let a: Vec<u32> = (0..16).map(|i| Permutation::new(16, 1).get(i)).collect();
         let b: Vec<u32> = (0..16).map(|i| Permutation::new(16, 2).get(i)).collect();
         assert_ne!(a, b);
+    }
+
+    /// The branch-free form for powers of two is the permutation itself.
+    #[test]
+    fn permutation_pow2_equals_get() {
+        let mut rng = Rng::new(5, 6);
+        for shift in 0..=12 {
+            let n = 1u32 << shift;
+            for _ in 0..50 {
+                let key = rng.next_u32();
+                let p = Permutation::new(n, key);
+                for i in 0..n.min(256) {
+                    assert_eq!(
+                        permutation_pow2(i, key, n - 1),
+                        p.get(i),
+                        "n {n} key {key} i {i}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

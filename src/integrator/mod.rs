@@ -202,8 +202,12 @@ struct CameraLanes {
     x: [[f32; CAMERA_CHUNK]; CAMERA_CHUNKS],
     y: [[f32; CAMERA_CHUNK]; CAMERA_CHUNKS],
     size: [[f32; CAMERA_CHUNK]; CAMERA_CHUNKS],
-    /// Spectral mode: the hero wavelength's stratum.
-    stratum: [u32; CAMERA_CHUNK * CAMERA_CHUNKS],
+    /// Spectral mode: the key of the pixel's order of the hero wavelength's strata, or (an spp
+    /// that is not a power of two) the path's stratum itself.
+    strata_key: [[u32; CAMERA_CHUNK]; CAMERA_CHUNKS],
+    stratum: [[u32; CAMERA_CHUNK]; CAMERA_CHUNKS],
+    /// Spectral mode: the path's wavelengths.
+    wavelengths: [[LaneSample; CAMERA_CHUNK]; CAMERA_CHUNKS],
     /// The path's generator after its film jitter ([`Rng::into_parts`]), and its camera
     /// ray's direction.
     state: [[u64; CAMERA_CHUNK]; CAMERA_CHUNKS],
@@ -221,7 +225,9 @@ impl CameraLanes {
             x: [[0.0; CAMERA_CHUNK]; CAMERA_CHUNKS],
             y: [[0.0; CAMERA_CHUNK]; CAMERA_CHUNKS],
             size: [[0.0; CAMERA_CHUNK]; CAMERA_CHUNKS],
-            stratum: [0; CAMERA_CHUNK * CAMERA_CHUNKS],
+            strata_key: [[0; CAMERA_CHUNK]; CAMERA_CHUNKS],
+            stratum: [[0; CAMERA_CHUNK]; CAMERA_CHUNKS],
+            wavelengths: [[LaneSample::default(); CAMERA_CHUNK]; CAMERA_CHUNKS],
             state: [[0; CAMERA_CHUNK]; CAMERA_CHUNKS],
             inc: [[0; CAMERA_CHUNK]; CAMERA_CHUNKS],
             dx: [[0.0; CAMERA_CHUNK]; CAMERA_CHUNKS],
@@ -233,8 +239,10 @@ impl CameraLanes {
 
 /// The camera paths of a batch, lane-parallel, as a [`pulp::WithSimd`] operation (dispatched
 /// to AVX-512, AVX2 or the baseline's SSE2, like the environment's block lookups): per path its
-/// generator ([`Rng::for_keyed_sample`]), the film jitter it draws first, and the camera ray
-/// through the jittered position ([`RayGen::direction`]) — integer hashing and float
+/// generator ([`Rng::for_keyed_sample`]), the film jitter it draws first, the camera ray
+/// through the jittered position ([`RayGen::direction`]), and in spectral mode its hero
+/// wavelength's stratum (the pixel's [`Permutation`](crate::rng::Permutation) of the strata,
+/// branch-free where the spp is a power of two) and wavelengths — integer hashing and float
 /// arithmetic in the same order as one path alone, so the same bits.
 ///
 /// [`RayGen::direction`]: crate::camera::RayGen::direction
@@ -244,6 +252,18 @@ struct CameraStart<'a> {
     /// Chunks in use (the last may be partly: its other lanes are computed and ignored).
     chunks: usize,
     lanes: &'a mut CameraLanes,
+    /// Spectral mode: the wavelengths to draw.
+    spectral: Option<SpectralStart>,
+}
+
+/// How [`CameraStart`] draws a path's wavelengths: its hero sample is
+/// `(stratum + u) / spp`, the stratum from the pixel's order of the spp strata.
+#[derive(Debug, Clone, Copy)]
+struct SpectralStart {
+    /// spp − 1 where the spp is a power of two (the order is computed in the lanes, from
+    /// [`CameraLanes::strata_key`]); `None`: [`CameraLanes::stratum`] holds it.
+    pow2_mask: Option<u32>,
+    inv_spp: f32,
 }
 
 impl pulp::WithSimd for CameraStart<'_> {
@@ -251,6 +271,24 @@ impl pulp::WithSimd for CameraStart<'_> {
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        // One loop per case, each branch-free inside.
+        match self.spectral {
+            None => self.lanes::<false, false>(0, 0.0),
+            Some(SpectralStart {
+                pow2_mask: Some(mask),
+                inv_spp,
+            }) => self.lanes::<true, true>(mask, inv_spp),
+            Some(SpectralStart {
+                pow2_mask: None,
+                inv_spp,
+            }) => self.lanes::<true, false>(0, inv_spp),
+        }
+    }
+}
+
+impl CameraStart<'_> {
+    #[inline(always)]
+    fn lanes<const SPECTRAL: bool, const POW2: bool>(self, mask: u32, inv_spp: f32) {
         let l = self.lanes;
         for c in 0..self.chunks.min(CAMERA_CHUNKS) {
             for i in 0..CAMERA_CHUNK {
@@ -261,6 +299,18 @@ impl pulp::WithSimd for CameraStart<'_> {
                     .raygen
                     .direction(l.x[c][i] + jx * size, l.y[c][i] + jy * size);
                 (l.dx[c][i], l.dy[c][i], l.dz[c][i]) = (d.x, d.y, d.z);
+                if SPECTRAL {
+                    let stratum = if POW2 {
+                        let s = l.sample[c][i] as u32;
+                        crate::rng::permutation_pow2(s, l.strata_key[c][i], mask)
+                    } else {
+                        l.stratum[c][i]
+                    };
+                    // Hero wavelength stratified over the pixel's samples, in a per-pixel
+                    // random order of the strata (independent of the film stratum).
+                    let u = (stratum as f32 + rng.uniform()) * inv_spp;
+                    l.wavelengths[c][i] = LaneSample::new(u);
+                }
                 (l.state[c][i], l.inc[c][i]) = rng.into_parts();
             }
         }
@@ -671,14 +721,16 @@ impl<T: Traverse> Context<'_, T> {
         batch.escape_dirs.clear();
         // Per path, in lanes: the pixel's key, the sample, the film stratum's corner and size.
         let lanes = &mut *batch.camera;
+        let pow2 = settings.spp.is_power_of_two();
         let mut k = 0;
         for &(x, y) in pixels {
             let pixel = y as u64 * w as u64 + x as u64;
             // Spectral mode: a per-pixel random order of the hero wavelength's strata.
-            let strata_order = spectral.then(|| {
-                let key = crate::rng::mix64(pixel ^ settings.seed.rotate_left(32)) as u32;
-                crate::rng::Permutation::new(settings.spp, key)
-            });
+            let strata_key =
+                spectral.then(|| crate::rng::mix64(pixel ^ settings.seed.rotate_left(32)) as u32);
+            let order = strata_key
+                .filter(|_| !pow2)
+                .map(|key| crate::rng::Permutation::new(settings.spp, key));
             let pixel_key = Rng::pixel_key(pixel);
             for (s, &(ox, oy, size)) in samples.clone().zip(strata) {
                 let (c, i) = (k / CAMERA_CHUNK, k % CAMERA_CHUNK);
@@ -686,8 +738,11 @@ impl<T: Traverse> Context<'_, T> {
                 lanes.sample[c][i] = s as u64;
                 (lanes.x[c][i], lanes.y[c][i]) = (x as f32 + ox, y as f32 + oy);
                 lanes.size[c][i] = size;
-                if let Some(order) = &strata_order {
-                    lanes.stratum[k] = order.get(s);
+                if let Some(key) = strata_key {
+                    lanes.strata_key[c][i] = key;
+                }
+                if let Some(order) = &order {
+                    lanes.stratum[c][i] = order.get(s);
                 }
                 k += 1;
             }
@@ -698,16 +753,17 @@ impl<T: Traverse> Context<'_, T> {
             seed: settings.seed,
             chunks: k.div_ceil(CAMERA_CHUNK),
             lanes,
+            spectral: spectral.then_some(SpectralStart {
+                pow2_mask: pow2.then_some(settings.spp - 1),
+                inv_spp,
+            }),
         });
         let eye = self.raygen.origin();
         for j in 0..k {
             let (c, i) = (j / CAMERA_CHUNK, j % CAMERA_CHUNK);
-            let mut rng = Rng::from_parts(lanes.state[c][i], lanes.inc[c][i]);
+            let rng = Rng::from_parts(lanes.state[c][i], lanes.inc[c][i]);
             if spectral {
-                // Hero wavelength stratified over the pixel's samples, in a per-pixel random
-                // order of the strata (independent of the film stratum).
-                let u = (lanes.stratum[j] as f32 + rng.uniform()) * inv_spp;
-                batch.samples.push(LaneSample::new(u));
+                batch.samples.push(lanes.wavelengths[c][i]);
             }
             let dir = Vec3::new(lanes.dx[c][i], lanes.dy[c][i], lanes.dz[c][i]);
             match start {
@@ -816,9 +872,12 @@ mod tests {
 
     /// The camera paths of a batch start the same bits whichever vector instructions compute
     /// them — the baseline's, AVX2 and AVX-512 where this CPU has them — as one path alone:
-    /// [`Rng::for_keyed_sample`], its two jitter numbers, then [`RayGen::ray`].
+    /// [`Rng::for_keyed_sample`], its two jitter numbers, then [`RayGen::ray`]; in spectral
+    /// mode then the stratum (the pixel's [`Permutation`] of the spp strata, for an spp that
+    /// is a power of two and for one that is not) and the wavelengths.
     ///
     /// [`RayGen::ray`]: crate::camera::RayGen::ray
+    /// [`Permutation`]: crate::rng::Permutation
     #[test]
     fn camera_lanes_are_the_same_on_every_instruction_set() {
         let cam = Camera {
@@ -830,58 +889,89 @@ mod tests {
         let raygen = cam.rays(640, 480);
         let seed = 0x5eed;
         let mut draw = Rng::new(1, 2);
-        for n in [BATCH_PIXELS * MAX_PASS_SPP, 37, 1] {
+        // (paths, spectral spp): RGB, then spectral with 16 and 12 spp.
+        for (n, spp) in [(BATCH_PIXELS * MAX_PASS_SPP, None), (37, None), (1, None)]
+            .into_iter()
+            .chain([
+                (256, Some(16u32)),
+                (37, Some(16)),
+                (200, Some(12)),
+                (5, Some(12)),
+            ])
+        {
             let mut lanes = CameraLanes::new();
             let mut alone = Vec::new();
             for k in 0..n {
                 let (c, i) = (k / CAMERA_CHUNK, k % CAMERA_CHUNK);
                 let key = Rng::pixel_key(draw.next_u32() as u64);
-                let sample = (draw.next_u32() % 64) as u64;
+                let sample = (draw.next_u32() % spp.unwrap_or(64)) as u64;
                 let (x, y) = (draw.uniform() * 640.0, draw.uniform() * 480.0);
                 let size = 0.25 + draw.uniform();
+                let strata_key = draw.next_u32();
                 (lanes.key[c][i], lanes.sample[c][i]) = (key, sample);
                 (lanes.x[c][i], lanes.y[c][i], lanes.size[c][i]) = (x, y, size);
                 let mut rng = Rng::for_keyed_sample(seed, key, sample);
                 let (jx, jy) = rng.uniform2();
                 let dir = raygen.ray(x + jx * size, y + jy * size).dir;
-                alone.push((rng.into_parts(), dir.to_array().map(f32::to_bits)));
+                let wavelengths = spp.map(|spp| {
+                    let stratum = crate::rng::Permutation::new(spp, strata_key).get(sample as u32);
+                    // Each case gets only what start_paths gives it.
+                    if spp.is_power_of_two() {
+                        lanes.strata_key[c][i] = strata_key;
+                    } else {
+                        lanes.stratum[c][i] = stratum;
+                    }
+                    LaneSample::new((stratum as f32 + rng.uniform()) * (1.0 / spp as f32))
+                });
+                alone.push((
+                    rng.into_parts(),
+                    dir.to_array().map(f32::to_bits),
+                    wavelengths,
+                ));
             }
+            let spectral = spp.map(|spp| SpectralStart {
+                pow2_mask: spp.is_power_of_two().then_some(spp - 1),
+                inv_spp: 1.0 / spp as f32,
+            });
             let run = |f: &dyn Fn(CameraStart<'_>), lanes: &mut CameraLanes| {
                 f(CameraStart {
                     raygen: &raygen,
                     seed,
                     chunks: n.div_ceil(CAMERA_CHUNK),
                     lanes,
+                    spectral,
                 });
                 (0..n)
                     .map(|k| {
                         let (c, i) = (k / CAMERA_CHUNK, k % CAMERA_CHUNK);
                         let d = [lanes.dx[c][i], lanes.dy[c][i], lanes.dz[c][i]];
-                        ((lanes.state[c][i], lanes.inc[c][i]), d.map(f32::to_bits))
+                        let w = spp.map(|_| lanes.wavelengths[c][i]);
+                        ((lanes.state[c][i], lanes.inc[c][i]), d.map(f32::to_bits), w)
                     })
                     .collect::<Vec<_>>()
             };
+            let case = format!("{n} paths, spp {spp:?}");
             assert_eq!(
                 run(&|op| op.with_simd(pulp::Scalar), &mut lanes),
                 alone,
-                "{n}"
+                "{case}"
             );
             if let Some(simd) = pulp::x86::V3::try_new() {
                 assert_eq!(
                     run(&|op| Simd::vectorize(simd, op), &mut lanes),
                     alone,
-                    "{n}"
+                    "{case}"
                 );
             }
             if let Some(simd) = pulp::x86::V4::try_new() {
                 assert_eq!(
                     run(&|op| Simd::vectorize(simd, op), &mut lanes),
                     alone,
-                    "{n}"
+                    "{case}"
                 );
             }
             let arch = pulp::Arch::new();
-            assert_eq!(run(&|op| arch.dispatch(op), &mut lanes), alone, "{n}");
+            assert_eq!(run(&|op| arch.dispatch(op), &mut lanes), alone, "{case}");
         }
     }
 }

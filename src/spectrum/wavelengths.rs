@@ -138,7 +138,7 @@ impl Wavelengths {
 }
 
 /// Clamps a sample to `[0, 1]` (NaN → 0).
-#[inline]
+#[inline(always)]
 fn sanitize_u(u: f32) -> f32 {
     if u > 0.0 {
         u.min(1.0)
@@ -170,7 +170,7 @@ const QUARTER_KNOTS: usize = VISIBLE_KNOTS / N_LANES;
 
 impl LaneSample {
     /// The sample of hero sample `u` (`[0, 1)`; clamped, NaN counts as 0).
-    #[inline]
+    #[inline(always)]
     pub fn new(u: f32) -> Self {
         let x = sanitize_u(u) * VISIBLE_KNOTS as f32;
         let i = (x as u32).min(VISIBLE_KNOTS as u32 - 1);
