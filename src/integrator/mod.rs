@@ -206,8 +206,9 @@ struct CameraLanes {
     /// that is not a power of two) the path's stratum itself.
     strata_key: [[u32; CAMERA_CHUNK]; CAMERA_CHUNKS],
     stratum: [[u32; CAMERA_CHUNK]; CAMERA_CHUNKS],
-    /// Spectral mode: the path's wavelengths.
-    wavelengths: [[LaneSample; CAMERA_CHUNK]; CAMERA_CHUNKS],
+    /// Spectral mode: the path's hero sample, in `[0, 1)` ([`LaneSample::new`] makes its
+    /// wavelengths).
+    hero: [[f32; CAMERA_CHUNK]; CAMERA_CHUNKS],
     /// The path's generator after its film jitter ([`Rng::into_parts`]), and its camera
     /// ray's direction.
     state: [[u64; CAMERA_CHUNK]; CAMERA_CHUNKS],
@@ -227,7 +228,7 @@ impl CameraLanes {
             size: [[0.0; CAMERA_CHUNK]; CAMERA_CHUNKS],
             strata_key: [[0; CAMERA_CHUNK]; CAMERA_CHUNKS],
             stratum: [[0; CAMERA_CHUNK]; CAMERA_CHUNKS],
-            wavelengths: [[LaneSample::default(); CAMERA_CHUNK]; CAMERA_CHUNKS],
+            hero: [[0.0; CAMERA_CHUNK]; CAMERA_CHUNKS],
             state: [[0; CAMERA_CHUNK]; CAMERA_CHUNKS],
             inc: [[0; CAMERA_CHUNK]; CAMERA_CHUNKS],
             dx: [[0.0; CAMERA_CHUNK]; CAMERA_CHUNKS],
@@ -242,7 +243,7 @@ impl CameraLanes {
 /// generator ([`Rng::for_keyed_sample`]), the film jitter it draws first, the camera ray
 /// through the jittered position ([`RayGen::direction`]), and in spectral mode its hero
 /// wavelength's stratum (the pixel's [`Permutation`](crate::rng::Permutation) of the strata,
-/// branch-free where the spp is a power of two) and wavelengths — integer hashing and float
+/// branch-free where the spp is a power of two) and hero sample — integer hashing and float
 /// arithmetic in the same order as one path alone, so the same bits.
 ///
 /// [`RayGen::direction`]: crate::camera::RayGen::direction
@@ -308,8 +309,7 @@ impl CameraStart<'_> {
                     };
                     // Hero wavelength stratified over the pixel's samples, in a per-pixel
                     // random order of the strata (independent of the film stratum).
-                    let u = (stratum as f32 + rng.uniform()) * inv_spp;
-                    l.wavelengths[c][i] = LaneSample::new(u);
+                    l.hero[c][i] = (stratum as f32 + rng.uniform()) * inv_spp;
                 }
                 (l.state[c][i], l.inc[c][i]) = rng.into_parts();
             }
@@ -763,7 +763,7 @@ impl<T: Traverse> Context<'_, T> {
             let (c, i) = (j / CAMERA_CHUNK, j % CAMERA_CHUNK);
             let rng = Rng::from_parts(lanes.state[c][i], lanes.inc[c][i]);
             if spectral {
-                batch.samples.push(lanes.wavelengths[c][i]);
+                batch.samples.push(LaneSample::new(lanes.hero[c][i]));
             }
             let dir = Vec3::new(lanes.dx[c][i], lanes.dy[c][i], lanes.dz[c][i]);
             match start {
@@ -945,7 +945,7 @@ mod tests {
                     .map(|k| {
                         let (c, i) = (k / CAMERA_CHUNK, k % CAMERA_CHUNK);
                         let d = [lanes.dx[c][i], lanes.dy[c][i], lanes.dz[c][i]];
-                        let w = spp.map(|_| lanes.wavelengths[c][i]);
+                        let w = spp.map(|_| LaneSample::new(lanes.hero[c][i]));
                         ((lanes.state[c][i], lanes.inc[c][i]), d.map(f32::to_bits), w)
                     })
                     .collect::<Vec<_>>()
