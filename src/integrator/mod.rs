@@ -322,7 +322,8 @@ impl CameraStart<'_> {
 enum Start {
     /// The camera rays are the first wave to trace.
     Tracing,
-    /// The camera rays meet nothing (out of view): they are the batch's escapes.
+    /// The camera rays meet nothing (out of view): their directions are the batch's escapes
+    /// ([`Context::add_camera_escapes`]).
     Escaping,
 }
 
@@ -643,7 +644,7 @@ impl<T: Traverse> Context<'_, T> {
             let n = batch.escape_dirs.len() as u64;
             counts.camera += n;
             counts.camera_out_of_view += n;
-            self.add_escapes(batch);
+            self.add_camera_escapes(batch);
             return;
         }
         self.start_paths(batch, pixels, samples, strata, Start::Tracing);
@@ -758,43 +759,35 @@ impl<T: Traverse> Context<'_, T> {
                 inv_spp,
             }),
         });
-        let eye = self.raygen.origin();
-        for j in 0..k {
-            let (c, i) = (j / CAMERA_CHUNK, j % CAMERA_CHUNK);
-            let rng = Rng::from_parts(lanes.state[c][i], lanes.inc[c][i]);
-            if spectral {
-                batch.samples.push(LaneSample::new(lanes.hero[c][i]));
-            }
-            let dir = Vec3::new(lanes.dx[c][i], lanes.dy[c][i], lanes.dz[c][i]);
-            match start {
-                Start::Tracing => {
-                    batch.rngs.push(rng);
-                    batch.rays.push(Ray::new(eye, dir));
-                }
-                Start::Escaping => batch.escape_dirs.push(dir),
-            }
+        // Out of the lanes, path k is lane k (lists of known length: no per-path checks).
+        let lane = |j: usize| (j / CAMERA_CHUNK, j % CAMERA_CHUNK);
+        if spectral {
+            batch.samples.extend((0..k).map(|j| {
+                let (c, i) = lane(j);
+                LaneSample::new(lanes.hero[c][i])
+            }));
         }
-        // Every path starts with no radiance and its mode's lanes, and its camera ray (path k's
-        // is ray k) as the first wave — or, escaping, with the escape of a camera segment
-        // ([`Segment::camera`]'s unit weight times the lanes).
-        let lanes = path::initial_lanes(settings.mode);
-        let paths = match start {
-            Start::Tracing => {
-                let paths = batch.rngs.len();
-                batch.wave.extend((0..paths as u32).map(Segment::camera));
-                paths
-            }
-            Start::Escaping => {
-                let paths = batch.escape_dirs.len();
-                batch.escapes.extend((0..paths as u32).map(|path| Escape {
-                    path,
-                    weight: Segment::camera(path).weight * lanes,
-                }));
-                paths
-            }
+        let dir = |j: usize| {
+            let (c, i) = lane(j);
+            Vec3::new(lanes.dx[c][i], lanes.dy[c][i], lanes.dz[c][i])
         };
-        batch.radiance.resize(paths, Vec4::ZERO);
-        batch.active.resize(paths, lanes);
+        // Every path starts with no radiance and its mode's lanes, and its camera ray (path k's
+        // is ray k) as the first wave — or, escaping, the direction its escape is looked up in
+        // ([`Context::add_camera_escapes`]).
+        match start {
+            Start::Tracing => {
+                batch.rngs.extend((0..k).map(|j| {
+                    let (c, i) = lane(j);
+                    Rng::from_parts(lanes.state[c][i], lanes.inc[c][i])
+                }));
+                let eye = self.raygen.origin();
+                batch.rays.extend((0..k).map(|j| Ray::new(eye, dir(j))));
+                batch.wave.extend((0..k as u32).map(Segment::camera));
+            }
+            Start::Escaping => batch.escape_dirs.extend((0..k).map(dir)),
+        }
+        batch.radiance.resize(k, Vec4::ZERO);
+        batch.active.resize(k, path::initial_lanes(settings.mode));
     }
 
     /// Adds the environment's share of the batch's escaped rays to their paths' radiance,
@@ -805,11 +798,33 @@ impl<T: Traverse> Context<'_, T> {
         let env = &self.scene.environment;
         env.radiance_many(&batch.escape_dirs, &mut batch.escape_rgb);
         for (e, &rgb) in batch.escapes.iter().zip(&batch.escape_rgb) {
-            let l = match self.lane_table {
-                None => Vec4::from((rgb, 0.0)),
-                Some(table) => table.illuminant(&batch.samples[e.path as usize], rgb),
-            };
-            batch.radiance[e.path as usize] += e.weight * l;
+            let k = e.path as usize;
+            batch.radiance[k] += e.weight * self.environment_light(&batch.samples, k, rgb);
+        }
+    }
+
+    /// [`add_escapes`](Self::add_escapes) for a batch whose camera rays all escape (started
+    /// with [`Start::Escaping`]): path k's direction is `escape_dirs[k]`, and its escape has
+    /// a camera segment's weight, 1 in each of the mode's lanes (the same as tracing the ray and
+    /// meeting nothing gives).
+    #[inline]
+    fn add_camera_escapes(&self, batch: &mut Batch<'_>) {
+        batch.escape_rgb.resize(batch.escape_dirs.len(), Vec3::ZERO);
+        let env = &self.scene.environment;
+        env.radiance_many(&batch.escape_dirs, &mut batch.escape_rgb);
+        let weight = Segment::camera(0).weight * path::initial_lanes(self.settings.mode);
+        for (k, &rgb) in batch.escape_rgb.iter().enumerate() {
+            batch.radiance[k] += weight * self.environment_light(&batch.samples, k, rgb);
+        }
+    }
+
+    /// The environment's linear-RGB radiance `rgb` as path k's lanes: as it is in RGB mode,
+    /// an illuminant spectrum at the path's wavelengths (`samples[k]`) in spectral mode.
+    #[inline(always)]
+    fn environment_light(&self, samples: &[LaneSample], k: usize, rgb: Vec3) -> Vec4 {
+        match self.lane_table {
+            None => Vec4::from((rgb, 0.0)),
+            Some(table) => table.illuminant(&samples[k], rgb),
         }
     }
 
