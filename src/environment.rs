@@ -1317,9 +1317,11 @@ mod tests {
                 alone,
                 "baseline, {n}"
             );
+            #[cfg(target_arch = "x86_64")]
             if let Some(simd) = pulp::x86::V3::try_new() {
                 assert_eq!(run(&|op| Simd::vectorize(simd, op)), alone, "AVX2, {n}");
             }
+            #[cfg(target_arch = "x86_64")]
             if let Some(simd) = pulp::x86::V4::try_new() {
                 assert_eq!(run(&|op| Simd::vectorize(simd, op)), alone, "AVX-512, {n}");
             }

@@ -971,6 +971,7 @@ mod tests {
                 alone,
                 "{case}"
             );
+            #[cfg(target_arch = "x86_64")]
             if let Some(simd) = pulp::x86::V3::try_new() {
                 assert_eq!(
                     run(&|op| Simd::vectorize(simd, op), &mut lanes),
@@ -978,6 +979,7 @@ mod tests {
                     "{case}"
                 );
             }
+            #[cfg(target_arch = "x86_64")]
             if let Some(simd) = pulp::x86::V4::try_new() {
                 assert_eq!(
                     run(&|op| Simd::vectorize(simd, op), &mut lanes),
