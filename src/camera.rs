@@ -425,6 +425,18 @@ impl FilmRect {
     }
 }
 
+/// A camera looking down and sideways at the origin from (1, 2, 5), fov 40°: an oblique
+/// view for tests.
+#[cfg(test)]
+pub(crate) fn oblique_test_camera() -> Camera {
+    Camera {
+        origin: Vec3::new(1.0, 2.0, 5.0),
+        target: Vec3::new(0.0, 0.5, 0.0),
+        up: Vec3::Y,
+        fov_deg: 40.0,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -433,13 +445,7 @@ mod tests {
     /// `corner + x·dx + y·dy` bit for bit.
     #[test]
     fn direction_is_glam_normalize_bit_for_bit() {
-        let cam = Camera {
-            origin: Vec3::new(1.0, 2.0, 5.0),
-            target: Vec3::new(0.0, 0.5, 0.0),
-            up: Vec3::Y,
-            fov_deg: 40.0,
-        };
-        let g = cam.rays(640, 480);
+        let g = oblique_test_camera().rays(640, 480);
         let mut rng = crate::rng::Rng::new(3, 4);
         for _ in 0..10_000 {
             let (x, y) = (rng.uniform() * 700.0 - 30.0, rng.uniform() * 520.0 - 20.0);

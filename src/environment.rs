@@ -664,13 +664,14 @@ impl Environment {
     }
 
     /// [`radiance`](Self::radiance) of every direction of `dirs` into `out` (of the same
-    /// length). Lat-long maps (below [`BLOCK_SIDE_LIMIT`] texels a side) work in blocks of
-    /// [`LOOKUP_BLOCK`]: the bilinear taps of the whole block (rotation, validity, (u, v),
-    /// texel columns and rows with their wrapping and clamping, weights) are computed as one
-    /// loop run as wide as the CPU's vectors go ([`LatLongTaps`]), then its bilinear lookups
-    /// run — independent loads, so that the processor overlaps their cache misses (the texels
-    /// of a large map are rarely in cache for scattered directions). The result equals
-    /// `radiance` up to f32 rounding.
+    /// length). Lat-long maps (below 2²² texels a side) work in blocks of [`LOOKUP_BLOCK`]:
+    /// the bilinear taps of the whole block (rotation, validity, (u, v), texel columns and rows
+    /// with their wrapping and clamping, weights), then its bilinear blends (the texels
+    /// gathered: independent loads, so that the processor overlaps their cache misses — the
+    /// texels of a large map are rarely in cache for scattered directions) are computed as
+    /// loops run as wide as the CPU's vectors go, chosen at run time (AVX-512, AVX2 or the
+    /// baseline's SSE2; the same bits on each). The result equals `radiance` up to f32
+    /// rounding.
     pub fn radiance_many(&self, dirs: &[Vec3], out: &mut [Vec3]) {
         assert_eq!(dirs.len(), out.len(), "one output per direction");
         let map = match self {

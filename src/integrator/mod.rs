@@ -194,6 +194,7 @@ const CAMERA_CHUNKS: usize = (BATCH_PIXELS * MAX_PASS_SPP).div_ceil(CAMERA_CHUNK
 
 /// A batch's camera paths in lanes (path k is lane k % [`CAMERA_CHUNK`] of chunk
 /// k / [`CAMERA_CHUNK`]): what [`CameraStart`] starts them from, and what it makes.
+#[derive(Default)]
 struct CameraLanes {
     /// [`Rng::pixel_key`] of the path's pixel, and its sample number.
     key: [[u64; CAMERA_CHUNK]; CAMERA_CHUNKS],
@@ -216,26 +217,6 @@ struct CameraLanes {
     dx: [[f32; CAMERA_CHUNK]; CAMERA_CHUNKS],
     dy: [[f32; CAMERA_CHUNK]; CAMERA_CHUNKS],
     dz: [[f32; CAMERA_CHUNK]; CAMERA_CHUNKS],
-}
-
-impl CameraLanes {
-    fn new() -> Box<Self> {
-        Box::new(CameraLanes {
-            key: [[0; CAMERA_CHUNK]; CAMERA_CHUNKS],
-            sample: [[0; CAMERA_CHUNK]; CAMERA_CHUNKS],
-            x: [[0.0; CAMERA_CHUNK]; CAMERA_CHUNKS],
-            y: [[0.0; CAMERA_CHUNK]; CAMERA_CHUNKS],
-            size: [[0.0; CAMERA_CHUNK]; CAMERA_CHUNKS],
-            strata_key: [[0; CAMERA_CHUNK]; CAMERA_CHUNKS],
-            stratum: [[0; CAMERA_CHUNK]; CAMERA_CHUNKS],
-            hero: [[0.0; CAMERA_CHUNK]; CAMERA_CHUNKS],
-            state: [[0; CAMERA_CHUNK]; CAMERA_CHUNKS],
-            inc: [[0; CAMERA_CHUNK]; CAMERA_CHUNKS],
-            dx: [[0.0; CAMERA_CHUNK]; CAMERA_CHUNKS],
-            dy: [[0.0; CAMERA_CHUNK]; CAMERA_CHUNKS],
-            dz: [[0.0; CAMERA_CHUNK]; CAMERA_CHUNKS],
-        })
-    }
 }
 
 /// The camera paths of a batch, lane-parallel, as a [`pulp::WithSimd`] operation (dispatched
@@ -543,7 +524,7 @@ impl<T: Traverse> Context<'_, T> {
                 escapes: Vec::with_capacity(2 * m),
                 escape_dirs: Vec::with_capacity(2 * m),
                 escape_rgb: Vec::with_capacity(2 * m),
-                camera: CameraLanes::new(),
+                camera: Box::default(),
             },
             tile: TileResult {
                 sum: Vec::with_capacity(n),
@@ -882,7 +863,6 @@ impl<T: Traverse> Context<'_, T> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::camera::Camera;
     use pulp::{Simd, WithSimd};
 
     /// The camera paths of a batch start the same bits whichever vector instructions compute
@@ -895,13 +875,7 @@ mod tests {
     /// [`Permutation`]: crate::rng::Permutation
     #[test]
     fn camera_lanes_are_the_same_on_every_instruction_set() {
-        let cam = Camera {
-            origin: Vec3::new(1.0, 2.0, 5.0),
-            target: Vec3::new(0.0, 0.5, 0.0),
-            up: Vec3::Y,
-            fov_deg: 40.0,
-        };
-        let raygen = cam.rays(640, 480);
+        let raygen = crate::camera::oblique_test_camera().rays(640, 480);
         let seed = 0x5eed;
         let mut draw = Rng::new(1, 2);
         // (paths, spectral spp): RGB, then spectral with 16 and 12 spp.
@@ -914,7 +888,7 @@ mod tests {
                 (5, Some(12)),
             ])
         {
-            let mut lanes = CameraLanes::new();
+            let mut lanes = Box::<CameraLanes>::default();
             let mut alone = Vec::new();
             for k in 0..n {
                 let (c, i) = (k / CAMERA_CHUNK, k % CAMERA_CHUNK);
