@@ -704,6 +704,17 @@ impl<T: Traverse> Context<'_, T> {
         // Per path, in lanes: the pixel's key, the sample, the film stratum's corner and size.
         let lanes = &mut *batch.camera;
         let pow2 = settings.spp.is_power_of_two();
+        let (key, sample) = (
+            lanes.key.as_flattened_mut(),
+            lanes.sample.as_flattened_mut(),
+        );
+        let (lx, ly) = (lanes.x.as_flattened_mut(), lanes.y.as_flattened_mut());
+        let lsize = lanes.size.as_flattened_mut();
+        let (lstrata_key, lstratum) = (
+            lanes.strata_key.as_flattened_mut(),
+            lanes.stratum.as_flattened_mut(),
+        );
+        let n = samples.len().min(strata.len());
         let mut k = 0;
         for &(x, y) in pixels {
             let pixel = y as u64 * w as u64 + x as u64;
@@ -713,21 +724,29 @@ impl<T: Traverse> Context<'_, T> {
             let order = strata_key
                 .filter(|_| !pow2)
                 .map(|key| crate::rng::Permutation::new(settings.spp, key));
-            let pixel_key = Rng::pixel_key(pixel);
-            for (s, &(ox, oy, size)) in samples.clone().zip(strata) {
-                let (c, i) = (k / CAMERA_CHUNK, k % CAMERA_CHUNK);
-                lanes.key[c][i] = pixel_key;
-                lanes.sample[c][i] = s as u64;
-                (lanes.x[c][i], lanes.y[c][i]) = (x as f32 + ox, y as f32 + oy);
-                lanes.size[c][i] = size;
-                if let Some(key) = strata_key {
-                    lanes.strata_key[c][i] = key;
-                }
-                if let Some(order) = &order {
-                    lanes.stratum[c][i] = order.get(s);
-                }
-                k += 1;
+            // The pixel's paths are lanes k..k + n.
+            let paths = k..k + n;
+            key[paths.clone()].fill(Rng::pixel_key(pixel));
+            for ((((s, &(ox, oy, size)), sample), (lx, ly)), lsize) in samples
+                .clone()
+                .zip(strata)
+                .zip(&mut sample[paths.clone()])
+                .zip(lx[paths.clone()].iter_mut().zip(&mut ly[paths.clone()]))
+                .zip(&mut lsize[paths.clone()])
+            {
+                *sample = s as u64;
+                (*lx, *ly) = (x as f32 + ox, y as f32 + oy);
+                *lsize = size;
             }
+            if let Some(key) = strata_key {
+                lstrata_key[paths.clone()].fill(key);
+            }
+            if let Some(order) = &order {
+                for (s, stratum) in samples.clone().zip(&mut lstratum[paths.clone()]) {
+                    *stratum = order.get(s);
+                }
+            }
+            k += n;
         }
         // Their random numbers and camera rays, lane-parallel.
         self.simd.dispatch(CameraStart {
