@@ -759,32 +759,34 @@ impl<T: Traverse> Context<'_, T> {
                 inv_spp,
             }),
         });
-        // Out of the lanes, path k is lane k (lists of known length: no per-path checks).
-        let lane = |j: usize| (j / CAMERA_CHUNK, j % CAMERA_CHUNK);
+        // Out of the lanes: path j is lane j of the flattened lanes, the first k of them.
+        let (hero, dx) = (
+            &lanes.hero.as_flattened()[..k],
+            &lanes.dx.as_flattened()[..k],
+        );
+        let (dy, dz) = (&lanes.dy.as_flattened()[..k], &lanes.dz.as_flattened()[..k]);
         if spectral {
-            batch.samples.extend((0..k).map(|j| {
-                let (c, i) = lane(j);
-                LaneSample::new(lanes.hero[c][i])
-            }));
+            batch
+                .samples
+                .extend(hero.iter().map(|&u| LaneSample::new(u)));
         }
-        let dir = |j: usize| {
-            let (c, i) = lane(j);
-            Vec3::new(lanes.dx[c][i], lanes.dy[c][i], lanes.dz[c][i])
-        };
-        // Every path starts with no radiance and its mode's lanes, and its camera ray (path k's
-        // is ray k) as the first wave — or, escaping, the direction its escape is looked up in
+        let dirs = dx.iter().zip(dy).zip(dz);
+        let dirs = dirs.map(|((&x, &y), &z)| Vec3::new(x, y, z));
+        // Every path starts with no radiance and its mode's lanes, and its camera ray (path j's
+        // is ray j) as the first wave — or, escaping, the direction its escape is looked up in
         // ([`Context::add_camera_escapes`]).
         match start {
             Start::Tracing => {
-                batch.rngs.extend((0..k).map(|j| {
-                    let (c, i) = lane(j);
-                    Rng::from_parts(lanes.state[c][i], lanes.inc[c][i])
-                }));
+                let (state, inc) = (lanes.state.as_flattened(), lanes.inc.as_flattened());
+                let rngs = state[..k].iter().zip(&inc[..k]);
+                batch
+                    .rngs
+                    .extend(rngs.map(|(&s, &i)| Rng::from_parts(s, i)));
                 let eye = self.raygen.origin();
-                batch.rays.extend((0..k).map(|j| Ray::new(eye, dir(j))));
+                batch.rays.extend(dirs.map(|d| Ray::new(eye, d)));
                 batch.wave.extend((0..k as u32).map(Segment::camera));
             }
-            Start::Escaping => batch.escape_dirs.extend((0..k).map(dir)),
+            Start::Escaping => batch.escape_dirs.extend(dirs),
         }
         batch.radiance.resize(k, Vec4::ZERO);
         batch.active.resize(k, path::initial_lanes(settings.mode));
@@ -794,9 +796,7 @@ impl<T: Traverse> Context<'_, T> {
     /// looked up for all of them together.
     #[inline]
     fn add_escapes(&self, batch: &mut Batch<'_>) {
-        batch.escape_rgb.resize(batch.escapes.len(), Vec3::ZERO);
-        let env = &self.scene.environment;
-        env.radiance_many(&batch.escape_dirs, &mut batch.escape_rgb);
+        self.look_up_escapes(batch);
         for (e, &rgb) in batch.escapes.iter().zip(&batch.escape_rgb) {
             let k = e.path as usize;
             batch.radiance[k] += e.weight * self.environment_light(&batch.samples, k, rgb);
@@ -809,13 +809,20 @@ impl<T: Traverse> Context<'_, T> {
     /// meeting nothing gives).
     #[inline]
     fn add_camera_escapes(&self, batch: &mut Batch<'_>) {
-        batch.escape_rgb.resize(batch.escape_dirs.len(), Vec3::ZERO);
-        let env = &self.scene.environment;
-        env.radiance_many(&batch.escape_dirs, &mut batch.escape_rgb);
+        self.look_up_escapes(batch);
         let weight = Segment::camera(0).weight * path::initial_lanes(self.settings.mode);
         for (k, &rgb) in batch.escape_rgb.iter().enumerate() {
             batch.radiance[k] += weight * self.environment_light(&batch.samples, k, rgb);
         }
+    }
+
+    /// The environment's radiance in every direction of `escape_dirs`, into `escape_rgb`, looked
+    /// up together.
+    #[inline]
+    fn look_up_escapes(&self, batch: &mut Batch<'_>) {
+        batch.escape_rgb.resize(batch.escape_dirs.len(), Vec3::ZERO);
+        let env = &self.scene.environment;
+        env.radiance_many(&batch.escape_dirs, &mut batch.escape_rgb);
     }
 
     /// The environment's linear-RGB radiance `rgb` as path k's lanes: as it is in RGB mode,
