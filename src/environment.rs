@@ -346,20 +346,29 @@ impl EnvImage {
         }
     }
 
-    /// The bilinear blend of the four texels of `tap`, times its scale. Columns and rows are
-    /// clamped to the image once more, in integers: the lat-long block's taps come from f32
-    /// texel coordinates, which are not exact beyond 2²⁴ texels a side.
+    /// The bilinear blend of the four texels of `tap` ([`tap_texels`](Self::tap_texels)), times
+    /// its scale.
     #[inline]
     fn fetch(&self, tap: &Taps) -> Vec3A {
-        let (w, h) = (self.width, self.height);
-        let row = |y: i32| (y as usize).min(h - 1) * w;
-        let column = |x: i32| (x as usize).min(w - 1);
-        let (r0, r1) = (row(tap.y0), row(tap.y1));
-        let (x0, x1) = (column(tap.x0), column(tap.x1));
-        let t = |k: usize| Vec4::from_array(self.texels[k]);
-        let top = t(r0 + x0).lerp(t(r0 + x1), tap.tx);
-        let bottom = t(r1 + x0).lerp(t(r1 + x1), tap.tx);
+        let [a, b, c, d] = self.tap_texels(tap).map(Vec4::from_array);
+        let (top, bottom) = (a.lerp(b, tap.tx), c.lerp(d, tap.tx));
         Vec3A::from_vec4(tap.scale * top.lerp(bottom, tap.ty))
+    }
+
+    /// The four texels of `tap` — (x0, y0), (x1, y0), (x0, y1), (x1, y1). Columns and rows are
+    /// clamped to the image once more, in integers (taps computed from f32 texel coordinates
+    /// are not exact beyond 2²⁴ texels a side), and the index to the texels (which also lets
+    /// [`LatLongBlock`]'s loop gather them without bounds checks).
+    #[inline(always)]
+    fn tap_texels(&self, tap: &Taps) -> [[f32; 4]; 4] {
+        let (w, h) = (self.width, self.height);
+        let row = |y: i32| (y as u32 as usize).min(h - 1) * w;
+        let column = |x: i32| (x as u32 as usize).min(w - 1);
+        let (r0, r1) = (row(tap.y0), row(tap.y1));
+        let (c0, c1) = (column(tap.x0), column(tap.x1));
+        let last = self.texels.len().saturating_sub(1);
+        let at = |k: usize| self.texels[k.min(last)];
+        [at(r0 + c0), at(r0 + c1), at(r1 + c0), at(r1 + c1)]
     }
 }
 
@@ -556,20 +565,21 @@ impl pulp::WithSimd for LatLongBlock<'_> {
         }
         // The bilinear blends, channel by channel: EnvImage::fetch, lane-parallel.
         let image = &self.map.image;
-        let texels = &image.texels[..];
-        let (w, h) = (image.width, image.height);
-        let Some(last) = texels.len().checked_sub(1) else {
+        if image.texels.is_empty() {
             return;
-        };
+        }
         let (mut r, mut g, mut b) = ([0.0f32; B], [0.0f32; B], [0.0f32; B]);
         for i in 0..B {
-            let row = |y: i32| (y as u32 as usize).min(h - 1) * w;
-            let column = |x: i32| (x as u32 as usize).min(w - 1);
-            let (r0, r1) = (row(y0[i]), row(y1[i]));
-            let (c0, c1) = (column(x0[i]), column(x1[i]));
-            let at = |k: usize| texels[k.min(last)];
-            let (a, p, c, d) = (at(r0 + c0), at(r0 + c1), at(r1 + c0), at(r1 + c1));
             let (fx, fy, s) = (tx[i], ty[i], scale[i]);
+            let [a, p, c, d] = image.tap_texels(&Taps {
+                x0: x0[i],
+                x1: x1[i],
+                y0: y0[i],
+                y1: y1[i],
+                tx: fx,
+                ty: fy,
+                scale: s,
+            });
             let lerp = |u: f32, v: f32, f: f32| u * (1.0 - f) + v * f;
             let blend =
                 |u: f32, v: f32, q: f32, t: f32| s * lerp(lerp(u, v, fx), lerp(q, t, fx), fy);
