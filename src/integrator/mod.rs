@@ -1,7 +1,7 @@
-//! The render loop: passes of samples over tiles scheduled by rayon, each tile's paths traced
-//! as a wavefront in batches (whole waves of rays per call; packets on Embree where the rays
-//! agree), deterministic per-sample random numbers, interruption at tile boundaries; and, in
-//! [`path`], the shading of one path segment.
+//! The render loop: passes of samples over tiles, which rayon's threads take from one queue;
+//! each tile's paths traced as a wavefront in batches (whole waves of rays per call; packets
+//! on Embree where the rays agree), deterministic per-sample random numbers, interruption at
+//! tile boundaries; and, in [`path`], the shading of one path segment.
 //!
 //! **Modes.** In RGB mode (what the course framework did) a path carries R, G, B and media are
 //! evaluated at 700, 550, 425 nm. In spectral mode (the default) a path carries four
@@ -22,9 +22,9 @@ use crate::scene::{Mode, RenderSettings, Scene};
 use crate::spectrum::{LaneSample, LaneTable};
 use glam::{Vec3, Vec4};
 
+use crossbeam_deque::{Injector, Steal};
 use path::{Escape, MediaTable, MediumSample, PathMedia, PathTracer, Paths, Segment, WaveOut};
-use rayon::prelude::*;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 /// Rec. 709 / sRGB luminance weights of linear R, G, B.
@@ -308,10 +308,10 @@ enum Start {
     Escaping,
 }
 
-/// Scratch buffers, made once per rayon job of a pass (`map_init`: a few dozen in a render,
-/// against thousands of tile passes) and reused by every tile pass the job renders. They are
-/// sized for a full batch of a full pass and only grow (a split wave longer than that), so
-/// nothing is allocated per tile pass, per batch or per ray.
+/// Scratch buffers, made once per thread and pass ([`render_pass`]: 4 in a 2-thread render of
+/// two passes, against thousands of tile passes) and reused by every tile pass the thread
+/// renders. They are sized for a full batch of a full pass and only grow (a split wave longer
+/// than that), so nothing is allocated per tile pass, per batch or per ray.
 struct Scratch<'m> {
     batch: Batch<'m>,
     /// The tile pass's per-pixel sums, merged into its [`TileFilm`] after the pass.
@@ -353,7 +353,7 @@ struct Batch<'m> {
 /// Renders `scene` with backend `accel`.
 ///
 /// The image is rendered in passes of [`PASS_SPP`] samples; each pass renders all
-/// [`TILE`]² tiles in parallel. Within a tile the pass's paths are traced as a wavefront
+/// [`TILE`]² tiles in parallel ([`render_pass`]). Within a tile the pass's paths are traced as a wavefront
 /// (see [`path`]): the camera rays of all its pixel samples, pixel-major, as one wave, then
 /// the rays they spawned, wave after wave, each wave with one call of the backend — the camera
 /// rays with [`Traverse::intersect_coherent`] (packets of 16 on Embree; none at all for a batch
@@ -424,22 +424,7 @@ pub fn render<T: Traverse>(
     let mut s0 = 0;
     while s0 < settings.spp && complete {
         let s1 = (s0 + PASS_SPP).min(settings.spp);
-        let done = tiles
-            .par_iter_mut()
-            .map_init(
-                || ctx.scratch(),
-                |scratch, tile| {
-                    if control.cancel.load(Ordering::Relaxed) {
-                        return 0;
-                    }
-                    ctx.render_tile(scratch, tile.x0, tile.y0, s0..s1);
-                    tile.merge(&scratch.tile, s1 - s0);
-                    (control.progress)((scratch.tile.sum.len() as u32 * (s1 - s0)) as u64);
-                    1
-                },
-            )
-            .sum::<usize>();
-        complete = done == tiles.len();
+        complete = render_pass(&ctx, &mut tiles, s0..s1, control);
         s0 = s1;
     }
     let mut rays = RayCounts::default();
@@ -457,6 +442,45 @@ pub fn render<T: Traverse>(
         samples_done,
         samples_total: w as u64 * h as u64 * settings.spp as u64,
     }
+}
+
+/// Renders samples `samples` of every tile: one pass. Each thread of the pool takes the next
+/// tile from one queue (in row-major order) until none is left, so that a pass ends at most
+/// one tile pass after its first thread runs out of work (a static split of the tiles left a
+/// thread idle for up to tens of milliseconds at the end of each pass: the tiles' costs differ
+/// by orders of magnitude between the shapes and the background); each thread makes its
+/// [`Scratch`] once per pass. Whether every tile was rendered (no cancellation).
+fn render_pass<T: Traverse>(
+    ctx: &Context<'_, T>,
+    tiles: &mut [TileFilm<'_>],
+    samples: std::ops::Range<u32>,
+    control: &RenderControl<'_>,
+) -> bool {
+    let count = tiles.len();
+    let queue = Injector::new();
+    for tile in tiles.iter_mut() {
+        queue.push(tile);
+    }
+    let done = AtomicUsize::new(0);
+    let n = samples.end - samples.start;
+    rayon::broadcast(|_| {
+        let mut scratch = ctx.scratch();
+        loop {
+            let tile = match queue.steal() {
+                Steal::Success(tile) => tile,
+                Steal::Retry => continue,
+                Steal::Empty => break,
+            };
+            if control.cancel.load(Ordering::Relaxed) {
+                break;
+            }
+            ctx.render_tile(&mut scratch, tile.x0, tile.y0, samples.clone());
+            tile.merge(&scratch.tile, n);
+            (control.progress)((scratch.tile.sum.len() as u32 * n) as u64);
+            done.fetch_add(1, Ordering::Relaxed);
+        }
+    });
+    done.into_inner() == count
 }
 
 /// What every tile of a render shares.
