@@ -386,11 +386,16 @@ pub fn render<T: Traverse>(
     let offset_floor = 1e-6 * bounds.radius().max(1e-3);
     let raygen = scene.camera.rays(settings.width, settings.height);
     let start = Instant::now();
-    let in_view = raygen.film_mask(settings.width, settings.height, &scene.shapes());
     let (w, h) = (settings.width, settings.height);
+    // The film mask and the film side by side: making the film is mostly the kernel faulting
+    // its pages in (≈ 2 ms for 512×512 on 2 threads), the mask a pass over the triangles
+    // (≈ 1.8 ms for bunny00), neither of which uses both threads well on its own.
     // Every tile writes its rows of the film, so that every pass merges its samples in
     // parallel, in place (no serial step between passes, no assembly at the end).
-    let mut film = Film::new(w, h, settings.variance_image);
+    let (in_view, mut film) = rayon::join(
+        || raygen.film_mask(w, h, &scene.shapes()),
+        || Film::new(w, h, settings.variance_image),
+    );
     let mut tiles = TileFilm::split(&mut film);
     let rgb_media: Vec<MediumSample> = scene
         .media
