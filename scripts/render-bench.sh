@@ -4,7 +4,10 @@
 # llvm_ad_spectral, llvm_ad_rgb) on the golden bunny (depth 8) and the glass elephant (depth 16)
 # in city.exr, 512×512, 16 spp. The runs are interleaved — for each repetition and scene:
 # specula, then Mitsuba, mode by mode — so that load from other processes hits both alike;
-# the table gives medians over the repetitions.
+# the table gives medians over the repetitions. Before each specula render a compute-only
+# loop (benches/c/ceiling.c) runs on as many threads: its scaling in the same minutes is the
+# machine's own ceiling for specula's 1 → 2 thread scaling (on a VM whose cores are shared with
+# other work on the host it falls short of 2).
 #
 # Usage: scripts/render-bench.sh [-n REPS] [--size N] [--spp N] [--install] [--no-build]
 #                                [--no-ratio] [--mitsuba-threads "2"|"1 2"] [--out DIR]
@@ -14,8 +17,9 @@
 #   --no-ratio          skip the traversal-only replay (cargo bench --bench render, ratio mode)
 #   --mitsuba-threads   thread counts for Mitsuba (default "2")
 #   --out DIR           raw results (default target-dir/render-bench)
-# Needs: the assets (scripts/setup.sh), python3; Mitsuba's llvm variants need libLLVM ≥ 16
-# (Debian 12: apt-get install libllvm19; render.py --install does it when root).
+# Needs: the assets (scripts/setup.sh), python3, a C compiler (cc); Mitsuba's llvm variants
+# need libLLVM ≥ 16 (Debian 12: apt-get install libllvm19; render.py --install does it when
+# root).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
@@ -31,7 +35,7 @@ while [ $# -gt 0 ]; do
     --no-ratio) ratio=0 ;;
     --mitsuba-threads) mthreads=$2; shift ;;
     --out) out=$2; shift ;;
-    -h|--help) sed -n '2,20p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,22p' "$0"; exit 0 ;;
     *) echo "render-bench.sh: unknown option $1" >&2; exit 2 ;;
   esac
   shift
@@ -68,6 +72,9 @@ cp "$src_bin" "$out/specula"
 bin="$out/specula"
 echo "render-bench: specula binary $src_bin (copied to $bin)" >&2
 
+ceiling="$out/ceiling"
+cc -O2 -pthread -o "$ceiling" benches/c/ceiling.c
+
 mitsuba=benches/mitsuba/render.py
 venv=${MITSUBA_VENV:-/tmp/mi}
 if [ ! -x "$venv/bin/python" ]; then
@@ -96,6 +103,8 @@ for rep in $(seq 1 "$reps"); do
       extra=() who=specula
       [ "$split" = default ] || { extra=(--split "$split"); who=specula-split$split; }
       for t in 1 2; do
+        python3 -c 'import json, sys; print(json.dumps({"who": "ceiling", "scene": sys.argv[1], "mode": sys.argv[2], "threads": int(sys.argv[3]), "rep": int(sys.argv[4]), "s": float(sys.argv[5])}))' \
+          "$scene" "$mode" "$t" "$rep" "$("$ceiling" "$t")" >> "$results"
         "$bin" render "${file[$scene]}" --size "${size}x${size}" --spp "$spp" \
           --max-depth "${depth[$scene]}" "--$mode" --threads "$t" "${extra[@]}" --accel embree -q \
           --stats "$out/stats.json" -o "$out/specula-$scene-$mode.exr"

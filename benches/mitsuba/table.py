@@ -2,7 +2,8 @@
 """The render-speed table of scripts/render-bench.sh from its raw results.
 
 Usage: table.py RESULTS.jsonl LOAD_START LOAD_END REPS SIZE SPP [RATIO.json]
-RESULTS.jsonl has one JSON object per run: who (specula, specula-split2 or a Mitsuba variant), scene, mode,
+RESULTS.jsonl has one JSON object per run: who (specula, specula-split2, a Mitsuba variant or
+ceiling: the compute-only loop of benches/c/ceiling.c, run before each specula render), scene, mode,
 threads, rep, s (render seconds), rays (specula), first_s (Mitsuba's first call). Medians are
 taken over whatever repetitions are present (a partial file works).
 """
@@ -50,3 +51,12 @@ for scene, who, label in [("bunny", "specula", "bunny"), ("elephant", "specula",
                     m = med(T[(v, scene, mode, t)]); vn = v
                     ms = f"{m:.3f}"; first = f"{med(F[(v, scene, mode, t)]):.3f}"; cmp = f"{s / m:.2f}"
                 print(f"| {label} | {mode} | {t} | {s:.3f} | {rays / s / 1e6:.2f} | {scal} | {vn} | {ms} | {first} | {cmp} | {tr} | {rr} |")
+
+# The compute-only loop does the same work per thread at 1 and 2 threads: 2 × t1 / t2.
+c1 = [r["s"] for r in rows if r["who"] == "ceiling" and r["threads"] == 1]
+c2 = [r["s"] for r in rows if r["who"] == "ceiling" and r["threads"] == 2]
+if c1 and c2:
+    per = sorted(2 * a / b for a, b in zip(c1, c2))
+    print(f"\nThe machine's ceiling in the same runs (benches/c/ceiling.c, the same arithmetic on each "
+          f"thread, no memory traffic, before each specula render): 1 → 2 thread scaling "
+          f"{2 * med(c1) / med(c2):.2f}× (medians; per run {per[0]:.2f}–{per[-1]:.2f}×, {len(per)} runs)")
