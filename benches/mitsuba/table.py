@@ -52,6 +52,16 @@ for scene, who, label in [("bunny", "specula", "bunny"), ("elephant", "specula",
                     ms = f"{m:.3f}"; first = f"{med(F[(v, scene, mode, t)]):.3f}"; cmp = f"{s / m:.2f}"
                 print(f"| {label} | {mode} | {t} | {s:.3f} | {rays / s / 1e6:.2f} | {scal} | {vn} | {ms} | {first} | {cmp} | {tr} | {rr} |")
 
+# Mitsuba's own scaling, where it ran on 1 and 2 threads (--mitsuba-threads "1 2").
+mscal = []
+for scene in ["bunny", "elephant"]:
+    for mode in ["spectral", "rgb"]:
+        for v in variants[mode]:
+            m1, m2 = med(T[(v, scene, mode, 1)]), med(T[(v, scene, mode, 2)])
+            if m1 and m2:
+                mscal.append(f"{v} on the {scene} {m1 / m2:.2f}×")
+if mscal:
+    print("\nMitsuba's 1 → 2 thread scaling in the same runs (medians): " + ", ".join(mscal))
 # The compute-only loop does the same work per thread at 1 and 2 threads: 2 × t1 / t2.
 c1 = [r["s"] for r in rows if r["who"] == "ceiling" and r["threads"] == 1]
 c2 = [r["s"] for r in rows if r["who"] == "ceiling" and r["threads"] == 2]
