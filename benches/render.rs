@@ -13,6 +13,10 @@
 //!   one by one, on the same number of threads. This is the
 //!   render's traversal-only cost, so render Mrays/s ÷ traversal Mrays/s is the fraction of the
 //!   time that is *not* shading, sampling and film work (the issue's target: ≥ 0.7).
+//!   The ratio report also replays **all** of the render's rays — recorded from the same
+//!   render with [`RenderControl::trace_out_of_view`], so with the camera rays the film mask
+//!   answers, traced as packets —: render Mrays/s over those rays ÷ Embree's rate on them, the
+//!   render's speed against tracing its rays with nothing else to do.
 //!
 //! Sizes: `SPECULA_BENCH_SIZE` (default 512: 512×512), `SPECULA_BENCH_SPP` (default 16);
 //! `SPECULA_BENCH_SPLIT` sets the splitting depth (default: the scene's — 2 for the bunny, 0,
@@ -22,7 +26,8 @@
 //!
 //! `SPECULA_RATIO_JSON=FILE cargo bench --bench render` skips criterion and writes, per scene,
 //! mode and thread count, the median of `SPECULA_RATIO_REPEATS` (default 3) renders and replays:
-//! render s, traversal-only s, both Mrays/s and their ratio (used by `scripts/render-bench.sh`).
+//! render s, traversal-only s, both Mrays/s and their ratio, for the traced rays and for all
+//! rays (used by `scripts/render-bench.sh`).
 //!
 //! `SPECULA_WAVES=1 cargo bench --bench render` skips criterion and prints, per scene and mode,
 //! a table of the render's waves (camera rays, then each bounce) traced by Embree as single
@@ -107,18 +112,21 @@ fn pool(threads: usize) -> rayon::ThreadPool {
         .expect("thread pool")
 }
 
-fn render_with<T: Traverse>(scene: &Scene, accel: &T) -> RenderOutput {
+/// Renders `scene` as `specula render` does; `trace_out_of_view`: also trace the camera rays
+/// the film mask answers ([`RenderControl::trace_out_of_view`]; the same image).
+fn render_with<T: Traverse>(scene: &Scene, accel: &T, trace_out_of_view: bool) -> RenderOutput {
     let cancel = AtomicBool::new(false);
     let progress = |_: u64| {};
     let control = RenderControl {
         cancel: &cancel,
         progress: &progress,
+        trace_out_of_view,
     };
     integrator::render(scene, accel, &scene.settings, &control)
 }
 
 fn render(scene: &Scene, accel: &Accel) -> RenderOutput {
-    specula::with_traverse!(accel, a => render_with(scene, a))
+    specula::with_traverse!(accel, a => render_with(scene, a, false))
 }
 
 /// A backend wrapper that records every ray it is asked to trace.
@@ -186,11 +194,12 @@ impl<T: Traverse> Traverse for Recorder<'_, T> {
 }
 
 /// Renders once on one thread (so each path's rays stay in the order the render traced them)
-/// and returns every ray traced.
-fn record(scene: &Scene, accel: &Accel) -> RayLog {
+/// and returns every ray traced; with `trace_out_of_view`, the camera rays out of the scene's
+/// view included (every ray of the render).
+fn record(scene: &Scene, accel: &Accel, trace_out_of_view: bool) -> RayLog {
     specula::with_traverse!(accel, a => {
         let rec = Recorder { inner: a, log: Mutex::new(RayLog::default()) };
-        let out = pool(1).install(|| render_with(scene, &rec));
+        let out = pool(1).install(|| render_with(scene, &rec, trace_out_of_view));
         let log = rec.log.into_inner().unwrap();
         assert_eq!(log.total(), out.rays.traced(), "the recorder saw every ray traced");
         log
@@ -253,7 +262,7 @@ fn each_case(
                 continue;
             };
             let accel = build(&scene);
-            let log = record(&scene, &accel);
+            let log = record(&scene, &accel, false);
             for threads in THREADS {
                 f(
                     demo,
@@ -311,17 +320,28 @@ fn ratio_report(out: &Path) {
     let mut rows = Vec::new();
     each_case(&MODES, |demo, mode_name, scene, accel, log, threads, p| {
         let rays = log.total();
-        let (mut tr, mut tt) = (Vec::new(), Vec::new());
+        // Every ray of the render, the camera rays the film mask answers included.
+        let all = record(scene, accel, true);
+        let all_rays = all.total();
+        let (mut tr, mut tt, mut ta) = (Vec::new(), Vec::new(), Vec::new());
         for _ in 0..repeats {
             let t0 = Instant::now();
             let o = p.install(|| render(scene, accel));
             tr.push(t0.elapsed().as_secs_f64());
             assert_eq!(o.rays.traced(), rays, "renders are deterministic");
+            assert_eq!(
+                o.rays.total(),
+                all_rays,
+                "the film mask only answers camera rays"
+            );
             let t0 = Instant::now();
             std::hint::black_box(p.install(|| replay(log, accel)));
             tt.push(t0.elapsed().as_secs_f64());
+            let t0 = Instant::now();
+            std::hint::black_box(p.install(|| replay(&all, accel)));
+            ta.push(t0.elapsed().as_secs_f64());
         }
-        let (r, t) = (median(tr.clone()), median(tt.clone()));
+        let (r, t, a) = (median(tr.clone()), median(tt.clone()), median(ta.clone()));
         let row = serde_json::json!({
             "scene": demo.name, "mode": mode_name, "threads": threads,
             "width": scene.settings.width, "height": scene.settings.height,
@@ -332,11 +352,22 @@ fn ratio_report(out: &Path) {
             "render_mrays_s": rays as f64 / r / 1e6,
             "traverse_mrays_s": rays as f64 / t / 1e6,
             "ratio": t / r,
+            "all_rays": all_rays, "traverse_all_s": a, "traverse_all_times_s": ta,
+            "render_all_mrays_s": all_rays as f64 / r / 1e6,
+            "traverse_all_mrays_s": all_rays as f64 / a / 1e6,
+            "ratio_all": a / r,
         });
         eprintln!(
-                    "{:8} {:8} t{threads}: render {r:.3} s ({:.2} Mrays/s), traversal only {t:.3} s ({:.2} Mrays/s), ratio {:.2}",
-                    demo.name, mode_name, rays as f64 / r / 1e6, rays as f64 / t / 1e6, t / r
-                );
+            "{:8} {:8} t{threads}: render {r:.3} s; traced rays: traversal only {t:.3} s \
+             ({:.2} Mrays/s), ratio {:.2}; all rays: traversal only {a:.3} s ({:.2} Mrays/s), \
+             ratio {:.2}",
+            demo.name,
+            mode_name,
+            rays as f64 / t / 1e6,
+            t / r,
+            all_rays as f64 / a / 1e6,
+            a / r
+        );
         rows.push(row);
     });
     std::fs::write(out, serde_json::to_string_pretty(&rows).unwrap()).expect("write ratio JSON");

@@ -303,6 +303,7 @@ pub fn render_with(scene: &Scene, accel: &Accel, settings: &RenderSettings) -> R
     let control = RenderControl {
         cancel: &cancel,
         progress: &progress,
+        trace_out_of_view: false,
     };
     crate::with_traverse!(accel, a => run_render(scene, a, settings, &control))
 }

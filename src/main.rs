@@ -351,6 +351,7 @@ fn render(args: RenderArgs) -> Result<()> {
     let control = RenderControl {
         cancel: &cancel,
         progress: &progress,
+        trace_out_of_view: false,
     };
     let out = pool.install(
         || specula::with_traverse!(&accel, a => integrator::render(&scene, a, &settings, &control)),

@@ -112,6 +112,38 @@ fn out_of_view_pixels_see_the_environment_as_traced_ones(backend: Backend) {
     }
 }
 
+/// `RenderControl::trace_out_of_view` traces the camera rays the film mask would answer, and
+/// the image is the same bit for bit, in both modes: the whole film (the sphere's pixels too),
+/// with every ray of the masked render now traced.
+fn tracing_the_rays_out_of_view_gives_the_same_image(backend: Backend) {
+    let env = common::asset("env/city.exr");
+    let background = format!("environment = \"{}\"", env.display());
+    let dir = temp_dir("view-trace-all");
+    for mode in ["rgb", "spectral"] {
+        let head = SceneHead {
+            camera: Some(([0.0, 0.0, 10.0], [0.0, 0.0, 0.0], 30.0)),
+            width: 48,
+            height: 40,
+            spp: 3,
+            mode: Some(mode),
+            background: &background,
+            ..SceneHead::DEFAULT
+        };
+        let scene = common::build_toml(&head.scene(RED_SPHERE), &dir);
+        let cancel = std::sync::atomic::AtomicBool::new(false);
+        let render = |all| common::render_scene_controlled(&scene, backend, &cancel, &|_| {}, all);
+        let (masked, traced) = (render(false), render(true));
+        assert!(
+            masked.rays.camera_out_of_view > masked.rays.camera / 2,
+            "{mode}"
+        );
+        assert_eq!(traced.rays.camera_out_of_view, 0, "{mode}");
+        assert_eq!(traced.rays.traced(), masked.rays.total(), "{mode}");
+        assert_eq!(masked.film.pixels(), traced.film.pixels(), "{mode}");
+        assert_eq!(masked.film.luminance, traced.film.luminance, "{mode}");
+    }
+}
+
 /// Where the camera's medium (air) absorbs, a ray that escapes brings nothing — out of view
 /// or traced alike: with wine for air, the pixels away from the sphere are black, as with
 /// every camera ray traced.
@@ -158,5 +190,6 @@ on_each_backend!(
     out_of_view_pixels_show_the_background,
     out_of_view_pixels_through_absorbing_air_are_black,
     eye_inside_the_bounds_traces_every_camera_ray,
-    out_of_view_pixels_see_the_environment_as_traced_ones
+    out_of_view_pixels_see_the_environment_as_traced_ones,
+    tracing_the_rays_out_of_view_gives_the_same_image
 );

@@ -26,7 +26,12 @@ if ratio_path and os.path.exists(ratio_path):
 variants = {"spectral": ["llvm_ad_spectral", "scalar_spectral"], "rgb": ["llvm_ad_rgb"]}
 print(f"\nspecula vs Mitsuba 3: {size}x{size}, {spp} spp, medians of {reps} interleaved repetitions; "
       f"1-min load average {load0} at start, {load1} at end (2 cores)\n")
-print("| scene | mode | threads | specula s | specula Mrays/s | scaling 1→2 | Mitsuba variant | Mitsuba s (warm) | Mitsuba first call s | specula / Mitsuba | traversal-only Mrays/s | render/traversal |")
+# The last two columns (benches/render.rs's ratio mode): "traced" replays the rays the render
+# traced through Embree alone (ratio = replay time / render time: the share of the render that
+# is traversal); "all" replays every ray of the render, the camera rays the film mask answers
+# without a traversal included (render Mrays/s ÷ Embree's Mrays/s on the same rays, as the
+# "specula Mrays/s" column counts them).
+print("| scene | mode | threads | specula s | specula Mrays/s | scaling 1→2 | Mitsuba variant | Mitsuba s (warm) | Mitsuba first call s | specula / Mitsuba | traversal-only Mrays/s: traced; all | render/traversal: traced; all |")
 print("|---|---|---|---|---|---|---|---|---|---|---|---|")
 # "specula": each scene's own settings (the bunny splits its first 2 bounces; the elephant plays
 # roulette from the first bounce, one path per sample, as Mitsuba's path tracer);
@@ -41,8 +46,8 @@ for scene, who, label in [("bunny", "specula", "bunny"), ("elephant", "specula",
             s1, s2 = med(T[(who, scene, mode, 1)]), med(T[(who, scene, mode, 2)])
             scal = f"{s1 / s2:.2f}×" if (t == 2 and s1 and s2) else ""
             q = ratio.get((scene, mode, t)) if who == "specula" else None
-            tr = f"{q['traverse_mrays_s']:.2f}" if q else "–"
-            rr = f"{q['ratio']:.2f}" if q else "–"
+            tr = f"{q['traverse_mrays_s']:.2f}; {q['traverse_all_mrays_s']:.2f}" if q and "ratio_all" in q else (f"{q['traverse_mrays_s']:.2f}" if q else "–")
+            rr = f"{q['ratio']:.2f}; {q['ratio_all']:.2f}" if q and "ratio_all" in q else (f"{q['ratio']:.2f}" if q else "–")
             mv = [v for v in variants[mode] if T[(v, scene, mode, t)]] or [None]
             for v in mv:
                 if v is None:

@@ -86,6 +86,13 @@ pub struct RenderOutput {
 pub struct RenderControl<'a> {
     pub cancel: &'a AtomicBool,
     pub progress: &'a (dyn Fn(u64) + Sync),
+    /// Trace the camera rays of every batch, also of those out of the scene's view (which are
+    /// otherwise answered without a traversal: [`RayGen::film_mask`]). The image is the same
+    /// either way; this is for measuring that shortcut (`benches/render.rs` replays all of a
+    /// render's rays through the backend alone) and for tests.
+    ///
+    /// [`RayGen::film_mask`]: crate::camera::RayGen::film_mask
+    pub trace_out_of_view: bool,
 }
 
 /// Pixels whose samples of a pass are traced together as one wavefront: 2 rows of a tile
@@ -393,7 +400,11 @@ pub fn render<T: Traverse>(
     // Every tile writes its rows of the film, so that every pass merges its samples in
     // parallel, in place (no serial step between passes, no assembly at the end).
     let (in_view, mut film) = rayon::join(
-        || raygen.film_mask(w, h, &scene.shapes()),
+        || {
+            (!control.trace_out_of_view)
+                .then(|| raygen.film_mask(w, h, &scene.shapes()))
+                .flatten()
+        },
         || Film::new(w, h, settings.variance_image),
     );
     let mut tiles = TileFilm::split(&mut film);
@@ -496,7 +507,8 @@ struct Context<'a, T: Traverse> {
     raygen: crate::camera::RayGen,
     /// The cells of the film where the scene's shapes can be seen ([`RayGen::film_mask`]): the
     /// camera rays of a batch of pixels outside them miss everything, without a traversal.
-    /// `None`: not bounded (some shape reaches behind the eye); every batch is traced.
+    /// `None`: not bounded (some shape reaches behind the eye), or not wanted
+    /// ([`RenderControl::trace_out_of_view`]); every batch is traced.
     ///
     /// [`RayGen::film_mask`]: crate::camera::RayGen::film_mask
     in_view: Option<FilmMask>,

@@ -147,9 +147,25 @@ pub fn render_scene_with(
     cancel: &std::sync::atomic::AtomicBool,
     progress: &(dyn Fn(u64) + Sync),
 ) -> specula::integrator::RenderOutput {
+    render_scene_controlled(scene, backend, cancel, progress, false)
+}
+
+/// [`render_scene_with`], also tracing the camera rays out of the scene's view if
+/// `trace_out_of_view` (`RenderControl::trace_out_of_view`).
+pub fn render_scene_controlled(
+    scene: &specula::scene::Scene,
+    backend: specula::accel::Backend,
+    cancel: &std::sync::atomic::AtomicBool,
+    progress: &(dyn Fn(u64) + Sync),
+    trace_out_of_view: bool,
+) -> specula::integrator::RenderOutput {
     let shapes = scene.shapes();
     let accel = specula::accel::Accel::build(backend, &shapes).unwrap();
-    let control = specula::integrator::RenderControl { cancel, progress };
+    let control = specula::integrator::RenderControl {
+        cancel,
+        progress,
+        trace_out_of_view,
+    };
     specula::with_traverse!(&accel, a => specula::integrator::render(scene, a, &scene.settings, &control))
 }
 
