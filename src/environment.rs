@@ -767,7 +767,7 @@ impl EnvMap {
     /// [`whole_to_i32`]; the image is below [`BLOCK_SIDE_LIMIT`] texels a side), and the
     /// weights. A zero or non-finite direction gets scale 0 (black) and the taps of the image
     /// centre.
-    /// Branch-free, so that [`LatLongTaps`]' loop over a block of lookups vectorises.
+    /// Branch-free, so that [`LatLongBlock`]'s loops over a block of lookups vectorise.
     #[inline(always)]
     fn latlong_tap(&self, d: Vec3) -> Taps {
         let (x, y, z) = (d.x, d.y, d.z);

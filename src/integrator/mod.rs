@@ -360,8 +360,8 @@ struct Batch<'m> {
 /// Renders `scene` with backend `accel`.
 ///
 /// The image is rendered in passes of [`PASS_SPP`] samples; each pass renders all
-/// [`TILE`]² tiles in parallel ([`render_pass`]). Within a tile the pass's paths are traced as a wavefront
-/// (see [`path`]): the camera rays of all its pixel samples, pixel-major, as one wave, then
+/// [`TILE`]² tiles in parallel, which every render thread takes from one queue. Within a
+/// tile the pass's paths are traced as a wavefront (see [`path`]): the camera rays of all its pixel samples, pixel-major, as one wave, then
 /// the rays they spawned, wave after wave, each wave with one call of the backend — the camera
 /// rays with [`Traverse::intersect_coherent`] (packets of 16 on Embree; none at all for a batch
 /// of pixels where no shape can be seen, whose camera rays miss), the others

@@ -3,7 +3,7 @@
 //! Each formula is one small function named after the physics, with the formula in its doc
 //! comment:
 //!
-//! * [`reflect`] — the law of reflection (f32 directions); [`reflect_arriving`], the same for a
+//! * [`reflect()`] — the law of reflection (f32 directions); [`reflect_arriving`], the same for a
 //!   ray arriving at the surface with its cosine known (the path tracer's form).
 //! * [`refract`] — Snell's law in vector form (f32 directions), `None` on total internal
 //!   reflection; [`refract_arriving`] and [`cos_transmitted`], its forms for an arriving ray and
