@@ -361,13 +361,13 @@ struct Batch<'m> {
 ///
 /// The image is rendered in passes of [`PASS_SPP`] samples; each pass renders all
 /// [`TILE`]² tiles in parallel, which every render thread takes from one queue. Within a
-/// tile the pass's paths are traced as a wavefront (see [`path`]): the camera rays of all its pixel samples, pixel-major, as one wave, then
-/// the rays they spawned, wave after wave, each wave with one call of the backend — the camera
-/// rays with [`Traverse::intersect_coherent`] (packets of 16 on Embree; none at all for a batch
-/// of pixels where no shape can be seen, whose camera rays miss), the others
-/// with [`Traverse::intersect_many`] (packets where the samples of one pixel that took the same
-/// turns travel alike); at the end the rays that escaped to the environment are
-/// looked up together
+/// tile the pass's paths are traced as a wavefront (see [`path`]): the camera rays of all its
+/// pixel samples, pixel-major, as one wave, then the rays they spawned, wave after wave, each
+/// wave with one call of the backend — the camera rays with [`Traverse::intersect_coherent`]
+/// (packets of 16 on Embree; none at all for a batch of pixels where no shape can be seen,
+/// whose camera rays miss), the others with [`Traverse::intersect_many`] (packets where the
+/// samples of one pixel that took the same turns travel alike); at the end the rays that
+/// escaped to the environment are looked up together
 /// ([`crate::environment::Environment::radiance_many`]). Every pixel sample draws
 /// from its own generator keyed by (seed, pixel, sample) and pixels add their samples in
 /// sample order, so the image is bit-identical for any number of threads.
@@ -462,9 +462,9 @@ pub fn render<T: Traverse>(
 
 /// Renders samples `samples` of every tile: one pass. Each thread of the pool takes the next
 /// tile from one queue (in row-major order) until none is left, so that a pass ends at most
-/// one tile pass after its first thread runs out of work (a static split of the tiles left a
-/// thread idle for up to tens of milliseconds at the end of each pass: the tiles' costs differ
-/// by orders of magnitude between the shapes and the background); each thread makes its
+/// one tile pass after its first thread runs out of work (rayon's static halving of the tile
+/// list left a thread idle for up to 18 ms at the end of a pass: the tiles' costs differ by
+/// orders of magnitude between the shapes and the background); each thread makes its
 /// [`Scratch`] once per pass. Whether every tile was rendered (no cancellation).
 fn render_pass<T: Traverse>(
     ctx: &Context<'_, T>,
