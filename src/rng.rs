@@ -96,6 +96,7 @@ pub fn permutation_pow2(i: u32, key: u32, mask: u32) -> u32 {
     permutation_hash(i, key, mask).wrapping_add(key & mask) & mask
 }
 
+/// PCG32 with a per-stream increment.
 #[derive(Debug, Clone)]
 pub struct Rng {
     state: u64,
