@@ -199,31 +199,35 @@ const CAMERA_CHUNK: usize = 16;
 /// Chunks of [`CameraLanes`]: a batch's paths.
 const CAMERA_CHUNKS: usize = (BATCH_PIXELS * MAX_PASS_SPP).div_ceil(CAMERA_CHUNK);
 
+/// One value per path of a batch, as [`CameraLanes`] holds them: [`CAMERA_CHUNKS`] chunks of
+/// [`CAMERA_CHUNK`] lanes.
+type Lanes<T> = [[T; CAMERA_CHUNK]; CAMERA_CHUNKS];
+
 /// A batch's camera paths in lanes (path k is lane k % [`CAMERA_CHUNK`] of chunk
 /// k / [`CAMERA_CHUNK`]): what [`CameraStart`] starts them from, and what it makes.
 #[derive(Default)]
 struct CameraLanes {
     /// [`Rng::pixel_key`] of the path's pixel, and its sample number.
-    key: [[u64; CAMERA_CHUNK]; CAMERA_CHUNKS],
-    sample: [[u64; CAMERA_CHUNK]; CAMERA_CHUNKS],
+    key: Lanes<u64>,
+    sample: Lanes<u64>,
     /// The film stratum: its corner (pixel plus offset) and size.
-    x: [[f32; CAMERA_CHUNK]; CAMERA_CHUNKS],
-    y: [[f32; CAMERA_CHUNK]; CAMERA_CHUNKS],
-    size: [[f32; CAMERA_CHUNK]; CAMERA_CHUNKS],
+    x: Lanes<f32>,
+    y: Lanes<f32>,
+    size: Lanes<f32>,
     /// Spectral mode: the key of the pixel's order of the hero wavelength's strata, or (an spp
     /// that is not a power of two) the path's stratum itself.
-    strata_key: [[u32; CAMERA_CHUNK]; CAMERA_CHUNKS],
-    stratum: [[u32; CAMERA_CHUNK]; CAMERA_CHUNKS],
+    strata_key: Lanes<u32>,
+    stratum: Lanes<u32>,
     /// Spectral mode: the path's hero sample, in `[0, 1)` ([`LaneSample::new`] makes its
     /// wavelengths).
-    hero: [[f32; CAMERA_CHUNK]; CAMERA_CHUNKS],
+    hero: Lanes<f32>,
     /// The path's generator after its film jitter ([`Rng::into_parts`]), and its camera
     /// ray's direction.
-    state: [[u64; CAMERA_CHUNK]; CAMERA_CHUNKS],
-    inc: [[u64; CAMERA_CHUNK]; CAMERA_CHUNKS],
-    dx: [[f32; CAMERA_CHUNK]; CAMERA_CHUNKS],
-    dy: [[f32; CAMERA_CHUNK]; CAMERA_CHUNKS],
-    dz: [[f32; CAMERA_CHUNK]; CAMERA_CHUNKS],
+    state: Lanes<u64>,
+    inc: Lanes<u64>,
+    dx: Lanes<f32>,
+    dy: Lanes<f32>,
+    dz: Lanes<f32>,
 }
 
 /// The camera paths of a batch, lane-parallel, as a [`pulp::WithSimd`] operation (dispatched
