@@ -318,10 +318,16 @@ fn median(mut v: Vec<f64>) -> f64 {
 fn ratio_report(out: &Path) {
     let repeats = env_u32("SPECULA_RATIO_REPEATS", 3).max(1);
     let mut rows = Vec::new();
+    // Every ray of the render, the camera rays the film mask answers included: recorded once
+    // per scene and mode (each_case runs its thread counts one after the other).
+    let mut all_log: Option<((&str, String), RayLog)> = None;
     each_case(&MODES, |demo, mode_name, scene, accel, log, threads, p| {
         let rays = log.total();
-        // Every ray of the render, the camera rays the film mask answers included.
-        let all = record(scene, accel, true);
+        let case = (demo.name, mode_name.to_string());
+        if all_log.as_ref().is_none_or(|(c, _)| *c != case) {
+            all_log = Some((case, record(scene, accel, true)));
+        }
+        let all = &all_log.as_ref().expect("recorded above").1;
         let all_rays = all.total();
         let (mut tr, mut tt, mut ta) = (Vec::new(), Vec::new(), Vec::new());
         for _ in 0..repeats {
@@ -338,7 +344,7 @@ fn ratio_report(out: &Path) {
             std::hint::black_box(p.install(|| replay(log, accel)));
             tt.push(t0.elapsed().as_secs_f64());
             let t0 = Instant::now();
-            std::hint::black_box(p.install(|| replay(&all, accel)));
+            std::hint::black_box(p.install(|| replay(all, accel)));
             ta.push(t0.elapsed().as_secs_f64());
         }
         let (r, t, a) = (median(tr.clone()), median(tt.clone()), median(ta.clone()));
