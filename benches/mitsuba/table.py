@@ -23,6 +23,16 @@ ratio = {}
 if ratio_path and os.path.exists(ratio_path):
     for r in json.load(open(ratio_path)):
         ratio[(r["scene"], r["mode"], r["threads"])] = r
+def ratio_columns(q):
+    """The traversal-only Mrays/s and render/traversal cells of a ratio row: traced; all (the
+    all-rays figures are absent from ratio files written before they were measured)."""
+    if not q:
+        return "–", "–"
+    tr, rr = f"{q['traverse_mrays_s']:.2f}", f"{q['ratio']:.2f}"
+    if "ratio_all" in q:
+        tr += f"; {q['traverse_all_mrays_s']:.2f}"
+        rr += f"; {q['ratio_all']:.2f}"
+    return tr, rr
 variants = {"spectral": ["llvm_ad_spectral", "scalar_spectral"], "rgb": ["llvm_ad_rgb"]}
 print(f"\nspecula vs Mitsuba 3: {size}x{size}, {spp} spp, medians of {reps} interleaved repetitions; "
       f"1-min load average {load0} at start, {load1} at end (2 cores)\n")
@@ -46,8 +56,7 @@ for scene, who, label in [("bunny", "specula", "bunny"), ("elephant", "specula",
             s1, s2 = med(T[(who, scene, mode, 1)]), med(T[(who, scene, mode, 2)])
             scal = f"{s1 / s2:.2f}×" if (t == 2 and s1 and s2) else ""
             q = ratio.get((scene, mode, t)) if who == "specula" else None
-            tr = f"{q['traverse_mrays_s']:.2f}; {q['traverse_all_mrays_s']:.2f}" if q and "ratio_all" in q else (f"{q['traverse_mrays_s']:.2f}" if q else "–")
-            rr = f"{q['ratio']:.2f}; {q['ratio_all']:.2f}" if q and "ratio_all" in q else (f"{q['ratio']:.2f}" if q else "–")
+            tr, rr = ratio_columns(q)
             mv = [v for v in variants[mode] if T[(v, scene, mode, t)]] or [None]
             for v in mv:
                 if v is None:
