@@ -1290,7 +1290,6 @@ mod tests {
     /// directions and the seam included, and blocks shorter than [`LOOKUP_BLOCK`].
     #[test]
     fn latlong_blocks_are_the_same_on_every_instruction_set() {
-        use pulp::{Simd, WithSimd};
         let env = map(ramp_image(), Mapping::LatLong, 73.0);
         let Environment::Map(map) = &env else {
             unreachable!()
@@ -1323,20 +1322,7 @@ mod tests {
                 bits(&out)
             };
             let alone = bits(&alone);
-            assert_eq!(
-                run(&|op| op.with_simd(pulp::Scalar)),
-                alone,
-                "baseline, {n}"
-            );
-            #[cfg(target_arch = "x86_64")]
-            if let Some(simd) = pulp::x86::V3::try_new() {
-                assert_eq!(run(&|op| Simd::vectorize(simd, op)), alone, "AVX2, {n}");
-            }
-            #[cfg(target_arch = "x86_64")]
-            if let Some(simd) = pulp::x86::V4::try_new() {
-                assert_eq!(run(&|op| Simd::vectorize(simd, op)), alone, "AVX-512, {n}");
-            }
-            assert_eq!(run(&|op| map.simd.dispatch(op)), alone, "dispatched, {n}");
+            assert_same_on_every_instruction_set!(run, alone, map.simd, "{n}");
         }
     }
 

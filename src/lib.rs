@@ -12,6 +12,32 @@
 //! the integrator estimates radiance and [`film::Film`] accumulates and writes it.
 #![deny(unsafe_code)]
 
+/// Tests of the run-time dispatched kernels: asserts that `$run(dispatch)` — `dispatch` a
+/// `&dyn Fn(Op)` that runs a `pulp::WithSimd` operation — equals `$want` on every instruction
+/// set this CPU has: the baseline's (pulp's `Scalar`), AVX2 and AVX-512 (x86-64, where
+/// present), and `$arch`'s dispatched choice. The message (format arguments) names the case.
+#[cfg(test)]
+macro_rules! assert_same_on_every_instruction_set {
+    ($run:ident, $want:expr, $arch:expr, $($msg:tt)+) => {{
+        let case = format!($($msg)+);
+        assert_eq!(
+            $run(&|op| pulp::WithSimd::with_simd(op, pulp::Scalar)),
+            $want,
+            "baseline, {case}"
+        );
+        #[cfg(target_arch = "x86_64")]
+        if let Some(simd) = pulp::x86::V3::try_new() {
+            assert_eq!($run(&|op| pulp::Simd::vectorize(simd, op)), $want, "AVX2, {case}");
+        }
+        #[cfg(target_arch = "x86_64")]
+        if let Some(simd) = pulp::x86::V4::try_new() {
+            assert_eq!($run(&|op| pulp::Simd::vectorize(simd, op)), $want, "AVX-512, {case}");
+        }
+        let arch: pulp::Arch = $arch;
+        assert_eq!($run(&|op| arch.dispatch(op)), $want, "dispatched, {case}");
+    }};
+}
+
 pub mod accel;
 pub mod bench;
 pub mod camera;

@@ -934,7 +934,6 @@ impl<T: Traverse> Context<'_, T> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use pulp::{Simd, WithSimd};
 
     /// The camera paths of a batch start the same bits whichever vector instructions compute
     /// them — the baseline's, AVX2 and AVX-512 where this CPU has them — as one path alone:
@@ -1010,30 +1009,13 @@ mod tests {
                     })
                     .collect::<Vec<_>>()
             };
-            let case = format!("{n} paths, spp {spp:?}");
-            assert_eq!(
-                run(&|op| op.with_simd(pulp::Scalar), &mut lanes),
+            let mut run = |f: &dyn Fn(CameraStart<'_>)| run(f, &mut lanes);
+            assert_same_on_every_instruction_set!(
+                run,
                 alone,
-                "{case}"
+                pulp::Arch::new(),
+                "{n} paths, spp {spp:?}"
             );
-            #[cfg(target_arch = "x86_64")]
-            if let Some(simd) = pulp::x86::V3::try_new() {
-                assert_eq!(
-                    run(&|op| Simd::vectorize(simd, op), &mut lanes),
-                    alone,
-                    "{case}"
-                );
-            }
-            #[cfg(target_arch = "x86_64")]
-            if let Some(simd) = pulp::x86::V4::try_new() {
-                assert_eq!(
-                    run(&|op| Simd::vectorize(simd, op), &mut lanes),
-                    alone,
-                    "{case}"
-                );
-            }
-            let arch = pulp::Arch::new();
-            assert_eq!(run(&|op| arch.dispatch(op), &mut lanes), alone, "{case}");
         }
     }
 }
