@@ -16,6 +16,15 @@ pub fn efficiency(mean_variance: f64, seconds: f64) -> f64 {
     1.0 / (mean_variance * seconds)
 }
 
+/// The share of a render's thread time spent on tiles: `tile_thread_seconds / (threads ×
+/// render_seconds)`, 1 when every thread rendered from the first instant to the last. The
+/// rest is the set-up and threads waiting for a pass's last tile. A render's scaling from
+/// thread count a to b is thus `(b / a) · (busy_b / busy_a) / (tile_b / tile_a)`: more threads,
+/// less their idle time, over how much more a tile cost on more threads.
+pub fn busy_fraction(tile_thread_seconds: f64, threads: usize, render_seconds: f64) -> f64 {
+    tile_thread_seconds / (threads as f64 * render_seconds)
+}
+
 /// Everything specula reports about one render.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct RenderStats {
@@ -33,6 +42,12 @@ pub struct RenderStats {
     pub build_seconds: f64,
     /// Seconds spent rendering.
     pub render_seconds: f64,
+    /// The part of `render_seconds` before the first tile (the film and its mask).
+    pub setup_seconds: f64,
+    /// The threads' seconds on tiles (rendering and merging them), summed over the threads.
+    pub tile_thread_seconds: f64,
+    /// [`busy_fraction`]: `tile_thread_seconds / (threads × render_seconds)`.
+    pub busy_fraction: f64,
     pub rays: RayCounts,
     /// Every ray of the render, the camera rays answered out of view included
     /// ([`RayCounts::total`]; [`RayCounts::traced`] leaves those out).

@@ -57,6 +57,52 @@ fn default_scene_renders(backend: specula::accel::Backend) {
 
 on_each_backend!(default_scene_renders);
 
+/// `--stats` accounts for the render's time: the set-up is part of it, and on one thread the
+/// tiles take (almost) all the rest; on two, the busy fraction is their summed tile time over
+/// twice the render time.
+#[test]
+fn stats_account_for_the_render_time() {
+    let dir = common::temp_dir("stats-time");
+    for threads in ["1", "2"] {
+        let o = specula(
+            &[
+                "render",
+                "-q",
+                "--accel",
+                "bvh",
+                "--size",
+                "64x48",
+                "--spp",
+                "16",
+                "--threads",
+                threads,
+                "-o",
+                "a.png",
+                "--stats",
+                "s.json",
+            ],
+            &dir,
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        let text = std::fs::read_to_string(dir.join("s.json")).unwrap();
+        let s: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let get = |k: &str| s[k].as_f64().unwrap_or_else(|| panic!("{k} in {text}"));
+        let (render, setup, tiles, busy) = (
+            get("render_seconds"),
+            get("setup_seconds"),
+            get("tile_thread_seconds"),
+            get("busy_fraction"),
+        );
+        let n: f64 = threads.parse().unwrap();
+        assert!(setup > 0.0 && setup < render, "{text}");
+        assert!(tiles > 0.0 && tiles <= n * (render - setup), "{text}");
+        assert!((busy - tiles / (n * render)).abs() < 1e-12, "{text}");
+        if n == 1.0 {
+            assert!(tiles > 0.5 * (render - setup), "{text}");
+        }
+    }
+}
+
 #[test]
 fn variance_image_is_written() {
     let dir = common::temp_dir("variance-image");

@@ -24,7 +24,7 @@ use glam::{Vec3, Vec4};
 
 use crossbeam_deque::{Injector, Steal};
 use path::{Escape, MediaTable, MediumSample, PathMedia, PathTracer, Paths, Segment, WaveOut};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 /// Rec. 709 / sRGB luminance weights of linear R, G, B.
@@ -74,6 +74,14 @@ pub struct RenderOutput {
     pub film: Film,
     pub rays: RayCounts,
     pub render_time: Duration,
+    /// The part of `render_time` before the first tile: the film and its mask.
+    pub setup_time: Duration,
+    /// The render threads' time on tiles (rendering them and merging them into the film),
+    /// summed over the threads. Over `threads × render_time`, the share of the render's thread
+    /// time that did the work; the rest is the set-up, and threads waiting for a pass's last
+    /// tile. Between two thread counts, its ratio is how much more each tile cost (shared
+    /// caches, memory, the host's clock).
+    pub tile_time: Duration,
     /// False when the render was interrupted: some pixels have fewer samples than asked.
     pub complete: bool,
     /// Pixel samples rendered, and asked for.
@@ -411,6 +419,7 @@ pub fn render<T: Traverse>(
         },
         || Film::new(w, h, settings.variance_image),
     );
+    let setup_time = start.elapsed();
     let mut tiles = TileFilm::split(&mut film);
     let rgb_media: Vec<MediumSample> = scene
         .media
@@ -442,9 +451,12 @@ pub fn render<T: Traverse>(
 
     let mut complete = true;
     let mut s0 = 0;
+    let mut tile_time = Duration::ZERO;
     while s0 < settings.spp && complete {
         let s1 = (s0 + PASS_SPP).min(settings.spp);
-        complete = render_pass(&ctx, &mut tiles, s0..s1, control);
+        let pass = render_pass(&ctx, &mut tiles, s0..s1, control);
+        complete = pass.complete;
+        tile_time += pass.tile_time;
         s0 = s1;
     }
     let mut rays = RayCounts::default();
@@ -458,6 +470,8 @@ pub fn render<T: Traverse>(
         film,
         rays,
         render_time: start.elapsed(),
+        setup_time,
+        tile_time,
         complete,
         samples_done,
         samples_total: w as u64 * h as u64 * settings.spp as u64,
@@ -469,13 +483,13 @@ pub fn render<T: Traverse>(
 /// one tile pass after its first thread runs out of work (rayon's static halving of the tile
 /// list left a thread idle for up to 18 ms at the end of a pass: the tiles' costs differ by
 /// orders of magnitude between the shapes and the background); each thread makes its
-/// [`Scratch`] once per pass. Whether every tile was rendered (no cancellation).
+/// [`Scratch`] once per pass.
 fn render_pass<T: Traverse>(
     ctx: &Context<'_, T>,
     tiles: &mut [TileFilm<'_>],
     samples: std::ops::Range<u32>,
     control: &RenderControl<'_>,
-) -> bool {
+) -> Pass {
     let count = tiles.len();
     let queue = Injector::new();
     for tile in tiles.iter_mut() {
@@ -483,8 +497,10 @@ fn render_pass<T: Traverse>(
     }
     let done = AtomicUsize::new(0);
     let n = samples.end - samples.start;
+    let tile_nanos = AtomicU64::new(0);
     rayon::broadcast(|_| {
         let mut scratch = ctx.scratch();
+        let mut busy = Duration::ZERO;
         loop {
             let tile = match queue.steal() {
                 Steal::Success(tile) => tile,
@@ -494,13 +510,27 @@ fn render_pass<T: Traverse>(
             if control.cancel.load(Ordering::Relaxed) {
                 break;
             }
+            let t = Instant::now();
             ctx.render_tile(&mut scratch, tile.x0, tile.y0, samples.clone());
             tile.merge(&scratch.tile, n);
+            busy += t.elapsed();
             (control.progress)((scratch.tile.sum.len() as u32 * n) as u64);
             done.fetch_add(1, Ordering::Relaxed);
         }
+        tile_nanos.fetch_add(busy.as_nanos() as u64, Ordering::Relaxed);
     });
-    done.into_inner() == count
+    Pass {
+        complete: done.into_inner() == count,
+        tile_time: Duration::from_nanos(tile_nanos.into_inner()),
+    }
+}
+
+/// What one pass did.
+struct Pass {
+    /// Every tile was rendered (no cancellation).
+    complete: bool,
+    /// The threads' time on tiles, summed ([`RenderOutput::tile_time`]).
+    tile_time: Duration,
 }
 
 /// What every tile of a render shares.
