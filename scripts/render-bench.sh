@@ -7,7 +7,11 @@
 # the table gives medians over the repetitions. Before each specula render a compute-only
 # loop (benches/c/ceiling.c) runs on as many threads: its scaling in the same minutes is the
 # machine's own ceiling for specula's 1 → 2 thread scaling (on a VM whose cores are shared with
-# other work on the host it falls short of 2).
+# other work on the host it falls short of 2). After the 1- and 2-thread renders of a scene and
+# mode, two 1-thread renders run at once as two processes, which share nothing but the machine:
+# how much longer their tiles take than a lone 1-thread render's is what the machine costs a
+# second busy core, against which the 2-thread render's own cost is set (the table's scaling
+# decomposition, from each render's --stats).
 #
 # Usage: scripts/render-bench.sh [-n REPS] [--size N] [--spp N] [--install] [--no-build]
 #                                [--no-ratio] [--mitsuba-threads "2"|"1 2"] [--out DIR]
@@ -90,6 +94,27 @@ declare -A file=([bunny]=models/bunny-gold.toml [elephant]=models/elephant-glass
 declare -A depth=([bunny]=8 [elephant]=16)
 declare -A variants=([spectral]="scalar_spectral llvm_ad_spectral" [rgb]="llvm_ad_rgb")
 
+# specula_render SCENE MODE THREADS STATS [EXTRA...]: one specula render (on Embree) with its
+# --stats; record SCENE MODE THREADS REP WHO STATS...: its line(s) of the results.
+specula_render() {
+  local scene=$1 mode=$2 t=$3 stats=$4
+  shift 4
+  "$bin" render "${file[$scene]}" --size "${size}x${size}" --spp "$spp" \
+    --max-depth "${depth[$scene]}" "--$mode" --threads "$t" "$@" --accel embree -q \
+    --stats "$stats" -o "${stats%.json}.exr"
+}
+record() {
+  python3 - "$@" >> "$results" <<'EOF'
+import json, sys
+scene, mode, t, rep, who = sys.argv[1:6]
+for path in sys.argv[6:]:
+    s = json.load(open(path))
+    print(json.dumps({"who": who, "scene": scene, "mode": mode, "threads": int(t), "rep": int(rep),
+                      "s": s["render_seconds"], "rays": s["total_rays"], "setup_s": s["setup_seconds"],
+                      "tile_s": s["tile_thread_seconds"], "busy": s["busy_fraction"]}))
+EOF
+}
+
 for rep in $(seq 1 "$reps"); do
   for scene in bunny elephant; do
     for mode in spectral rgb; do
@@ -105,17 +130,16 @@ for rep in $(seq 1 "$reps"); do
       for t in 1 2; do
         python3 -c 'import json, sys; print(json.dumps({"who": "ceiling", "scene": sys.argv[1], "mode": sys.argv[2], "threads": int(sys.argv[3]), "rep": int(sys.argv[4]), "s": float(sys.argv[5])}))' \
           "$scene" "$mode" "$t" "$rep" "$("$ceiling" "$t")" >> "$results"
-        "$bin" render "${file[$scene]}" --size "${size}x${size}" --spp "$spp" \
-          --max-depth "${depth[$scene]}" "--$mode" --threads "$t" "${extra[@]}" --accel embree -q \
-          --stats "$out/stats.json" -o "$out/specula-$scene-$mode.exr"
-        python3 - "$out/stats.json" "$scene" "$mode" "$t" "$rep" "$who" >> "$results" <<'EOF'
-import json, sys
-s = json.load(open(sys.argv[1]))
-print(json.dumps({"who": sys.argv[6], "scene": sys.argv[2], "mode": sys.argv[3], "threads": int(sys.argv[4]),
-                  "rep": int(sys.argv[5]), "s": s["render_seconds"], "rays": s["total_rays"]}))
-EOF
+        specula_render "$scene" "$mode" "$t" "$out/stats.json" "${extra[@]}"
+        record "$scene" "$mode" "$t" "$rep" "$who" "$out/stats.json"
       done
       done
+      # Two 1-thread renders at once, in two processes.
+      specula_render "$scene" "$mode" 1 "$out/stats-a.json" &
+      pid=$!
+      specula_render "$scene" "$mode" 1 "$out/stats-b.json"
+      wait "$pid"
+      record "$scene" "$mode" 1 "$rep" specula-2proc "$out/stats-a.json" "$out/stats-b.json"
       [ -n "$mitsuba" ] || continue
       for v in ${variants[$mode]}; do
         for t in $mthreads; do

@@ -2,10 +2,12 @@
 """The render-speed table of scripts/render-bench.sh from its raw results.
 
 Usage: table.py RESULTS.jsonl LOAD_START LOAD_END REPS SIZE SPP [RATIO.json]
-RESULTS.jsonl has one JSON object per run: who (specula, specula-split2, a Mitsuba variant or
-ceiling: the compute-only loop of benches/c/ceiling.c, run before each specula render), scene, mode,
-threads, rep, s (render seconds), rays (specula), first_s (Mitsuba's first call). Medians are
-taken over whatever repetitions are present (a partial file works).
+RESULTS.jsonl has one JSON object per run: who (specula, specula-split2, specula-2proc: one of two
+1-thread renders run at once, a Mitsuba variant or ceiling: the compute-only loop of
+benches/c/ceiling.c, run before each specula render), scene, mode, threads, rep, s (render
+seconds), rays, setup_s, tile_s (the threads' summed seconds on tiles), busy (specula's --stats),
+first_s (Mitsuba's first call). Medians are taken over whatever repetitions are present (a
+partial file works).
 """
 import json, os, statistics, sys
 from collections import defaultdict
@@ -84,3 +86,38 @@ if c1 and c2:
     print(f"\nThe machine's ceiling in the same runs (benches/c/ceiling.c, the same arithmetic on each "
           f"thread, no memory traffic, before each specula render): 1 → 2 thread scaling "
           f"{2 * med(c1) / med(c2):.2f}× (medians; per run {per[0]:.2f}–{per[-1]:.2f}×, {len(per)} runs)")
+
+# specula's 1 → 2 thread scaling taken apart (each render's --stats): scaling = 2 × (busy at 2T ÷
+# busy at 1T) ÷ (tile time at 2T ÷ at 1T), where busy is the share of the render's thread time on
+# tiles (the rest: the set-up, and waiting for a pass's last tile) and the tile time is summed
+# over the threads, so its ratio is how much more the same tiles cost with both cores busy. Two
+# 1-thread processes at once share nothing but the machine: their tiles' cost over a lone
+# render's is what a second busy core costs on this machine, and 2 × t1 ÷ t their scaling.
+P = defaultdict(list)
+for r in rows:
+    if r["who"] == "specula-2proc" and "tile_s" in r:
+        P[(r["scene"], r["mode"], r["rep"])].append(r)
+lines = []
+for scene in ["bunny", "elephant"]:
+    for mode in ["spectral", "rgb"]:
+        one = [r for r in rows if (r["who"], r["scene"], r["mode"], r["threads"]) == ("specula", scene, mode, 1) and "tile_s" in r]
+        two = [r for r in rows if (r["who"], r["scene"], r["mode"], r["threads"]) == ("specula", scene, mode, 2) and "tile_s" in r]
+        pairs = [v for (sc, mo, _), v in P.items() if (sc, mo) == (scene, mode) and len(v) == 2]
+        if not one or not two:
+            continue
+        s1, s2 = med([r["s"] for r in one]), med([r["s"] for r in two])
+        t1, t2 = med([r["tile_s"] for r in one]), med([r["tile_s"] for r in two])
+        b1, b2 = med([r["busy"] for r in one]), med([r["busy"] for r in two])
+        st2 = med([r["setup_s"] for r in two])
+        if pairs:
+            tp = med([r["tile_s"] for v in pairs for r in v])
+            sp = med([max(r["s"] for r in v) for v in pairs])
+            proc = f"{tp / t1:.3f} | {2 * s1 / sp:.2f}×"
+        else:
+            proc = "– | –"
+        lines.append(f"| {scene} | {mode} | {s1 / s2:.2f}× | {b1:.3f}; {b2:.3f} | {1e3 * st2:.1f} | {t2 / t1:.3f} | {proc} |")
+if lines:
+    print("\nspecula's thread scaling taken apart (medians): scaling = 2 × (busy 2T ÷ busy 1T) ÷ (tile time 2T ÷ 1T)\n")
+    print("| scene | mode | scaling 1→2 | busy: 1T; 2T | set-up at 2T, ms | tile time: 2T ÷ 1T | two 1T processes: tile time ÷ 1T alone | two 1T processes: scaling |")
+    print("|---|---|---|---|---|---|---|---|")
+    print("\n".join(lines))
