@@ -18,7 +18,8 @@ fn render_exr(
             "render",
             "-q",
             "--size",
-            "64x48",
+            // 16×12 tiles: runs of neighbouring tiles, then single tiles at each pass's end.
+            "256x192",
             "--spp",
             "6",
             "--accel",
@@ -159,12 +160,17 @@ fn render_cancelled(
     common::render_scene_with(scene, backend, &cancel, &progress)
 }
 
-/// A grey diffuse sphere on the default white background, 40×36 pixels (3×3 tiles, the last row
-/// and column partial) at 16 spp (two passes of 8), built in temporary folder `name`.
+/// A grey diffuse sphere on the default white background at 16 spp (two passes of 8), built in
+/// temporary folder `name`: 40×36 pixels (3×3 tiles, the last row and column partial).
 fn grey_sphere(name: &str) -> specula::scene::Scene {
+    grey_sphere_sized(name, 40, 36)
+}
+
+/// [`grey_sphere`] at `width`×`height` pixels.
+fn grey_sphere_sized(name: &str, width: u32, height: u32) -> specula::scene::Scene {
     let head = common::SceneHead {
-        width: 40,
-        height: 36,
+        width,
+        height,
         spp: 16,
         ..common::SceneHead::DEFAULT
     };
@@ -178,20 +184,27 @@ fn grey_sphere(name: &str) -> specula::scene::Scene {
 /// A render cancelled part-way keeps exactly the tile passes it finished: every pixel has 0, 8
 /// or 16 samples, the render's sample count is their sum, the pixels that got both passes equal
 /// the full render's bit for bit, those with none are black and those with one are not. A
-/// render cancelled before it starts renders nothing. (The grey sphere: 3×3 tiles, two passes.)
+/// render cancelled before it starts renders nothing. The grey sphere in 3×3 tiles, cancelled
+/// after 12 tile passes, and in 21×13 tiles (taken in runs of neighbours), after 400: both in
+/// the second pass.
 fn cancelled_render_keeps_finished_passes(backend: Backend) {
-    let scene = grey_sphere(&format!("cancel-{}", backend.name()));
-    let full = common::render_scene(&scene, backend);
+    let small = grey_sphere(&format!("cancel-{}", backend.name()));
+    check_cancelled_render(&small, backend, 12);
+    let large = grey_sphere_sized(&format!("cancel-large-{}", backend.name()), 336, 200);
+    check_cancelled_render(&large, backend, 400);
+}
+
+fn check_cancelled_render(scene: &specula::scene::Scene, backend: Backend, after: usize) {
+    let full = common::render_scene(scene, backend);
     assert!(full.complete && full.film.count.iter().all(|&n| n == 16));
 
-    let none = render_cancelled(&scene, backend, 0);
+    let none = render_cancelled(scene, backend, 0);
     assert!(!none.complete);
     assert_eq!(none.samples_done, 0);
     assert!(none.film.count.iter().all(|&n| n == 0));
     assert!(none.film.sum.iter().all(|&s| s == glam::Vec3::ZERO));
 
-    // 9 tiles a pass: cancelled after 12 tile passes, in the second pass.
-    let part = render_cancelled(&scene, backend, 12);
+    let part = render_cancelled(scene, backend, after);
     assert!(!part.complete);
     let counts = &part.film.count;
     assert!(

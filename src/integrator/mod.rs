@@ -479,11 +479,14 @@ pub fn render<T: Traverse>(
 }
 
 /// Renders samples `samples` of every tile: one pass. Each thread of the pool takes the next
-/// tile from one queue (in row-major order) until none is left, so that a pass ends at most
-/// one tile pass after its first thread runs out of work (rayon's static halving of the tile
-/// list left a thread idle for up to 18 ms at the end of a pass: the tiles' costs differ by
-/// orders of magnitude between the shapes and the background); each thread makes its
-/// [`Scratch`] once per pass.
+/// run of neighbouring tiles from one queue (row-major order) until none is left: runs of
+/// [`RUN`] tiles, shorter towards the end of the pass and single tiles last, so that a pass
+/// ends about one tile pass after its first thread runs out of work (rayon's static halving of
+/// the tile list left a thread idle for up to 18 ms at the end of a pass: the tiles' costs
+/// differ by orders of magnitude between the shapes and the background), while each thread
+/// still works on neighbouring tiles, which look up the same parts of the environment and the
+/// scene (tile by tile in turn, the two threads' tiles missed the 2 MiB L2 11 % more often).
+/// Each thread makes its [`Scratch`] once per pass.
 fn render_pass<T: Traverse>(
     ctx: &Context<'_, T>,
     tiles: &mut [TileFilm<'_>],
@@ -492,8 +495,13 @@ fn render_pass<T: Traverse>(
 ) -> Pass {
     let count = tiles.len();
     let queue = Injector::new();
-    for tile in tiles.iter_mut() {
-        queue.push(tile);
+    let threads = rayon::current_num_threads();
+    let mut rest = tiles;
+    while !rest.is_empty() {
+        let run = (rest.len() / (16 * threads)).clamp(1, RUN);
+        let (head, tail) = rest.split_at_mut(run);
+        queue.push(head);
+        rest = tail;
     }
     let done = AtomicUsize::new(0);
     let n = samples.end - samples.start;
@@ -502,20 +510,22 @@ fn render_pass<T: Traverse>(
         let mut scratch = ctx.scratch();
         let mut busy = Duration::ZERO;
         loop {
-            let tile = match queue.steal() {
-                Steal::Success(tile) => tile,
+            let run: &mut [TileFilm<'_>] = match queue.steal() {
+                Steal::Success(run) => run,
                 Steal::Retry => continue,
                 Steal::Empty => break,
             };
-            if control.cancel.load(Ordering::Relaxed) {
-                break;
+            for tile in run {
+                if control.cancel.load(Ordering::Relaxed) {
+                    break;
+                }
+                let t = Instant::now();
+                ctx.render_tile(&mut scratch, tile.x0, tile.y0, samples.clone());
+                tile.merge(&scratch.tile, n);
+                busy += t.elapsed();
+                (control.progress)((scratch.tile.sum.len() as u32 * n) as u64);
+                done.fetch_add(1, Ordering::Relaxed);
             }
-            let t = Instant::now();
-            ctx.render_tile(&mut scratch, tile.x0, tile.y0, samples.clone());
-            tile.merge(&scratch.tile, n);
-            busy += t.elapsed();
-            (control.progress)((scratch.tile.sum.len() as u32 * n) as u64);
-            done.fetch_add(1, Ordering::Relaxed);
         }
         tile_nanos.fetch_add(busy.as_nanos() as u64, Ordering::Relaxed);
     });
@@ -524,6 +534,11 @@ fn render_pass<T: Traverse>(
         tile_time: Duration::from_nanos(tile_nanos.into_inner()),
     }
 }
+
+/// The longest run of neighbouring tiles a thread takes at once ([`render_pass`]): a quarter of
+/// a 512-pixel row of tiles. Once fewer than 16 runs' worth per thread are left, a run is a
+/// sixteenth of a thread's share of the rest (down to one tile).
+const RUN: usize = 8;
 
 /// What one pass did.
 struct Pass {
