@@ -42,8 +42,10 @@ fn assert_mean(out: &RenderOutput, expect: Vec3, rel: f32, what: &str) {
 // ---------------------------------------------------------------------------------------------
 
 /// No geometry: every camera ray sees the constant environment. In spectral mode RGB (1, 1, 1)
-/// becomes the unit-luminance D65 spectrum and must come back as (1, 1, 1) ± 0.5 %, in every
-/// pixel; a coloured sky comes back as its own RGB (Smits upsampling round-trips).
+/// becomes the unit-luminance D65 spectrum and must come back as (1, 1, 1), in every pixel; a
+/// coloured sky comes back as its own RGB (Smits upsampling round-trips). A camera ray's
+/// throughput is the same at every wavelength, so its colour is the expectation over the
+/// wavelengths: every pixel within 10⁻³ of the RGB, and no variance at all.
 fn sky_seen_directly_spectral(backend: Backend) {
     let dir = common::temp_dir(&format!("sky-{}", backend.name()));
     for rgb in [
@@ -61,21 +63,19 @@ fn sky_seen_directly_spectral(backend: Backend) {
         }
         .scene("");
         let (out, _) = common::render_toml(&text, &dir, backend);
-        assert_mean(&out, rgb, 0.005, &format!("sky {rgb}"));
-        // Each pixel's 64 stratified hero wavelengths (256 lanes) integrate the CMFs closely:
-        // every pixel within 4 % (z̄ is the narrowest CMF: one 4-lane sample's blue has a
-        // standard deviation of 58 %, a 16-spp pixel's 7 %, a 64-spp pixel's about 1 %).
+        assert_mean(&out, rgb, 1e-3, &format!("sky {rgb}"));
         let mut worst = Vec3::ZERO;
         for (i, p) in out.film.pixels().iter().enumerate() {
             worst = worst.max((*p / rgb - 1.0).abs());
             for c in 0..3 {
                 assert!(
-                    (p[c] / rgb[c] - 1.0).abs() < 0.04,
+                    (p[c] / rgb[c] - 1.0).abs() < 1e-3,
                     "sky {rgb}: pixel {i} = {p}"
                 );
             }
         }
         eprintln!("sky {rgb}: worst pixel deviation {worst}");
+        assert_eq!(out.film.mean_variance(), 0.0, "sky {rgb}");
     }
 }
 
@@ -600,6 +600,41 @@ const MODES_SPHERE: SceneHead<'static> = SceneHead {
     ..SceneHead::DEFAULT
 };
 
+/// The city environment map seen directly, in both modes: the camera rays' film positions are
+/// drawn the same way in both, and a spectral camera ray's colour is its expectation over the
+/// wavelengths, so the spectral image is the RGB image pixel for pixel, within 10⁻³ (the Smits
+/// round trip and the spectra's interpolation) — at 4 samples a pixel, where sampling the
+/// wavelengths would leave a few per cent of colour noise in every pixel.
+fn environment_seen_directly_is_its_rgb_pixel_for_pixel(backend: Backend) {
+    let dir = common::temp_dir(&format!("env-direct-{}", backend.name()));
+    let env = common::asset("env/city.exr");
+    let background = format!("environment = \"{}\"", env.display());
+    let head = SceneHead {
+        camera: Some(([0.0; 3], [0.3, 0.2, -1.0], 70.0)),
+        spp: 4,
+        background: &background,
+        ..SceneHead::DEFAULT
+    };
+    let mut images = Vec::new();
+    for mode in ["spectral", "rgb"] {
+        let text = SceneHead {
+            mode: Some(mode),
+            ..head
+        }
+        .scene("");
+        let (out, _) = common::render_toml(&text, &dir, backend);
+        images.push(out.film.pixels());
+    }
+    let mut worst = 0.0f32;
+    for (i, (s, r)) in images[0].iter().zip(&images[1]).enumerate() {
+        let scale = r.max_element().max(1e-3);
+        let off = (*s - *r).abs().max_element() / scale;
+        worst = worst.max(off);
+        assert!(off < 1e-3, "pixel {i}: spectral {s}, rgb {r}");
+    }
+    eprintln!("city.exr seen directly: spectral against RGB, worst pixel {worst}");
+}
+
 /// A glass sphere of constant index 1.5 in the city environment map. Nothing depends on the
 /// wavelength, so the spectral image is the RGB image up to the Smits round trip of the
 /// environment's texels (< 3e-4) and noise: the means agree within 1 %.
@@ -712,6 +747,7 @@ fn wavelengths_are_independent_of_subpixel_position(backend: Backend) {
 
 on_each_backend!(
     sky_seen_directly_spectral,
+    environment_seen_directly_is_its_rgb_pixel_for_pixel,
     furnace_glass_slab_spectral,
     furnace_dispersive_sphere_spectral,
     prism_disperses_as_snell_predicts,

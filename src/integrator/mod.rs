@@ -10,7 +10,11 @@
 //! wavelengths, RGB inputs are upsampled (Smits 1999; illuminants × D65), and each path's
 //! radiance goes through the CIE 1931 colour-matching functions (and the XYZ → linear sRGB
 //! matrix, folded into them) to linear sRGB — all from one row of the
-//! [`crate::spectrum::LaneTable`].
+//! [`crate::spectrum::LaneTable`]. An escape to the environment whose throughput is the same
+//! at every wavelength — every camera ray that meets nothing, every escape after lossless,
+//! non-dispersive glass — brings its colour's expectation over the wavelengths instead
+//! ([`LaneTable::expected_illuminant_srgb`], exact in closed form): the same mean, without the
+//! wavelength samples' colour noise.
 
 pub mod path;
 
@@ -360,6 +364,10 @@ struct Batch<'m> {
     radiance: Vec<Vec4>,
     active: Vec<Vec4>,
     samples: Vec<LaneSample>,
+    /// Spectral mode, per path: the linear sRGB its escapes with a lane-uniform throughput
+    /// brought, as their expectation over the wavelengths
+    /// ([`LaneTable::expected_illuminant_srgb`]); added to the colour of `radiance`.
+    direct: Vec<Vec3>,
     /// The batch's rays that escaped to the environment, and their directions, looked up
     /// together at its end (their radiance in the scratch buffer).
     escapes: Vec<Escape>,
@@ -614,6 +622,7 @@ impl<T: Traverse> Context<'_, T> {
                 escapes: Vec::with_capacity(2 * m),
                 escape_dirs: Vec::with_capacity(2 * m),
                 escape_rgb: Vec::with_capacity(2 * m),
+                direct: Vec::with_capacity(m),
                 camera: Box::default(),
             },
             tile: TileResult {
@@ -677,9 +686,16 @@ impl<T: Traverse> Context<'_, T> {
                 let rgb = match self.lane_table {
                     None => l.with_w(0.0),
                     Some(table) => {
+                        // The lanes' colour (none for a path whose escapes all came as their
+                        // expectation, or that escaped at once, without wavelengths), and that.
                         let k = i * spp + j;
-                        let hero_only = batch.active[k] != Vec4::ONE;
-                        Vec4::from((table.to_linear_srgb(&batch.samples[k], *l, hero_only), 0.0))
+                        let lanes = if *l == Vec4::ZERO {
+                            Vec3::ZERO
+                        } else {
+                            let hero_only = batch.active[k] != Vec4::ONE;
+                            table.to_linear_srgb(&batch.samples[k], *l, hero_only)
+                        };
+                        Vec4::from((lanes + batch.direct[k], 0.0))
                     }
                 };
                 let luminance = rgb.x * LUMINANCE.x + rgb.y * LUMINANCE.y + rgb.z * LUMINANCE.z;
@@ -844,7 +860,9 @@ impl<T: Traverse> Context<'_, T> {
             seed: settings.seed,
             chunks: k.div_ceil(CAMERA_CHUNK),
             lanes,
-            spectral: spectral.then_some(SpectralStart {
+            // Escaping paths need no wavelengths: their colour is the expectation over them
+            // ([`Context::add_camera_escapes`]). (The film jitter is drawn first either way.)
+            spectral: (spectral && start == Start::Tracing).then_some(SpectralStart {
                 pow2_mask: pow2.then_some(settings.spp - 1),
                 inv_spp,
             }),
@@ -855,7 +873,7 @@ impl<T: Traverse> Context<'_, T> {
             &lanes.dx.as_flattened()[..k],
         );
         let (dy, dz) = (&lanes.dy.as_flattened()[..k], &lanes.dz.as_flattened()[..k]);
-        if spectral {
+        if spectral && start == Start::Tracing {
             batch
                 .samples
                 .extend(hero.iter().map(|&u| LaneSample::new(u)));
@@ -880,6 +898,10 @@ impl<T: Traverse> Context<'_, T> {
         }
         batch.radiance.resize(k, Vec4::ZERO);
         batch.active.resize(k, path::initial_lanes(settings.mode));
+        batch.direct.clear();
+        if spectral {
+            batch.direct.resize(k, Vec3::ZERO);
+        }
     }
 
     /// Adds the environment's share of the batch's escaped rays to their paths' radiance,
@@ -887,22 +909,50 @@ impl<T: Traverse> Context<'_, T> {
     #[inline]
     fn add_escapes(&self, batch: &mut Batch<'_>) {
         self.look_up_escapes(batch);
-        for (e, &rgb) in batch.escapes.iter().zip(&batch.escape_rgb) {
-            let k = e.path as usize;
-            batch.radiance[k] += e.weight * self.environment_light(&batch.samples, k, rgb);
+        let escapes = batch.escapes.iter().zip(&batch.escape_rgb);
+        match self.lane_table {
+            None => {
+                for (e, &rgb) in escapes {
+                    batch.radiance[e.path as usize] += e.weight * Vec4::from((rgb, 0.0));
+                }
+            }
+            Some(table) => {
+                for (e, &rgb) in escapes {
+                    let k = e.path as usize;
+                    let w = e.weight;
+                    if w.x == w.y && w.x == w.z && w.x == w.w {
+                        // The same throughput at every wavelength: the escape's colour is
+                        // its expectation over them.
+                        batch.direct[k] += table.expected_illuminant_srgb(rgb) * w.x;
+                    } else {
+                        batch.radiance[k] += w * table.illuminant(&batch.samples[k], rgb);
+                    }
+                }
+            }
         }
     }
 
     /// [`add_escapes`](Self::add_escapes) for a batch whose camera rays all escape (started
     /// with [`Start::Escaping`]): path k's direction is `escape_dirs[k]`, and its escape has
     /// a camera segment's weight, 1 in each of the mode's lanes (the same as tracing the ray and
-    /// meeting nothing gives).
+    /// meeting nothing gives) — in spectral mode the same at every wavelength, so the colour is
+    /// the expectation over them, as [`add_escapes`](Self::add_escapes) takes it.
     #[inline]
     fn add_camera_escapes(&self, batch: &mut Batch<'_>) {
         self.look_up_escapes(batch);
         let weight = Segment::camera(0).weight * path::initial_lanes(self.settings.mode);
-        for (k, &rgb) in batch.escape_rgb.iter().enumerate() {
-            batch.radiance[k] += weight * self.environment_light(&batch.samples, k, rgb);
+        let rgbs = batch.escape_rgb.iter();
+        match self.lane_table {
+            None => {
+                for (radiance, &rgb) in batch.radiance.iter_mut().zip(rgbs) {
+                    *radiance += weight * Vec4::from((rgb, 0.0));
+                }
+            }
+            Some(table) => {
+                for (direct, &rgb) in batch.direct.iter_mut().zip(rgbs) {
+                    *direct += table.expected_illuminant_srgb(rgb) * weight.x;
+                }
+            }
         }
     }
 
@@ -913,16 +963,6 @@ impl<T: Traverse> Context<'_, T> {
         batch.escape_rgb.resize(batch.escape_dirs.len(), Vec3::ZERO);
         let env = &self.scene.environment;
         env.radiance_many(&batch.escape_dirs, &mut batch.escape_rgb);
-    }
-
-    /// The environment's linear-RGB radiance `rgb` as path k's lanes: as it is in RGB mode,
-    /// an illuminant spectrum at the path's wavelengths (`samples[k]`) in spectral mode.
-    #[inline(always)]
-    fn environment_light(&self, samples: &[LaneSample], k: usize, rgb: Vec3) -> Vec4 {
-        match self.lane_table {
-            None => Vec4::from((rgb, 0.0)),
-            Some(table) => table.illuminant(&samples[k], rgb),
-        }
     }
 
     /// Shades every segment of the batch's current wave (its hits traced), adding what each

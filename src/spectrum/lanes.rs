@@ -62,6 +62,11 @@ struct Row {
 #[derive(Debug)]
 pub struct LaneTable {
     rows: Vec<Row>,
+    /// The expected linear sRGB of [`illuminant`](Self::illuminant) then
+    /// [`to_linear_srgb`](Self::to_linear_srgb) over the paths' wavelengths, for the unit
+    /// spectra of the Smits terms: white (index 6, the constant 1) and the six basis spectra
+    /// ([`expected_illuminant_srgb`](Self::expected_illuminant_srgb)).
+    expected: [Vec3; 7],
 }
 
 static TABLE: LazyLock<LaneTable> = LazyLock::new(LaneTable::build);
@@ -95,8 +100,31 @@ impl LaneTable {
                     rgb: std::array::from_fn(|c| ramp(ra[c], rb[c])),
                 }
             })
-            .collect();
-        LaneTable { rows }
+            .collect::<Vec<Row>>();
+        let expected = expected_unit_srgb(&rows);
+        LaneTable { rows, expected }
+    }
+
+    /// What an illuminant-type RGB (an environment texel) seen with a lane-uniform throughput
+    /// contributes to a path's linear sRGB *on average over the path's wavelengths*:
+    /// `E_u[to_linear_srgb(s(u), illuminant(s(u), rgb))]` for a hero sample `u` uniform on
+    /// `[0, 1)`, the expectation of the estimator the two functions make, computed in closed form
+    /// from this table's spectra. By the linearity of both in the Smits terms (module doc of
+    /// `upsample`) it is `m·(w·E_white + w₁·E_k₁ + w₂·E_k₂)` with the unit spectra's
+    /// expectations precomputed ([`expected_unit_srgb`]). It equals `rgb` to within the Smits
+    /// round trip's colorimetric error and the table's interpolation (< 10⁻³ relative, tested).
+    ///
+    /// Used where a path's throughput is the same at every wavelength when it meets the
+    /// environment (a camera ray that escapes; any escape through lossless, non-dispersive
+    /// glass): its contribution is then this expectation, exactly what the wavelength samples
+    /// would average to, without their colour noise (the estimator conditioned on the direction,
+    /// so unbiased and of lower variance).
+    #[inline]
+    pub fn expected_illuminant_srgb(&self, rgb: Vec3) -> Vec3 {
+        let (m, unit) = split_illuminant(rgb);
+        let (w, [(k1, w1), (k2, w2)]) = smits_terms(unit);
+        let e = &self.expected;
+        (e[WHITE] * w + e[k1] * w1 + e[k2] * w2) * m
     }
 
     #[inline]
@@ -139,6 +167,41 @@ impl LaneTable {
             l.dot(at(&row.rgb[2], f)),
         )
     }
+}
+
+/// Index of white (the constant 1) in [`LaneTable::expected`], after the six basis spectra.
+const WHITE: usize = 6;
+
+/// For each unit spectrum of the Smits terms (the six basis spectra, then white), the
+/// expectation over a hero sample `u` uniform on `[0, 1)` of the linear sRGB the table's
+/// estimator gives it as an illuminant: `(1/E) Σ_e ∫₀¹ Σ_lanes b_e(f)·d_e(f)·r_e,c(f) df` over the
+/// `E` knot intervals (each of probability 1/E, its position `f` uniform), where `b`, `d` and
+/// `r_c` are the rows' ramps of the spectrum, D65 and channel `c`'s matching function over the
+/// density — each linear in `f`, so the integral of their product is exact:
+/// `∫₀¹ (a₀ + a₁f)(b₀ + b₁f)(c₀ + c₁f) df = a₀b₀c₀ + (a₀b₀c₁ + a₀b₁c₀ + a₁b₀c₀)/2 +
+/// (a₀b₁c₁ + a₁b₀c₁ + a₁b₁c₀)/3 + a₁b₁c₁/4`. Summed in f64.
+fn expected_unit_srgb(rows: &[Row]) -> [Vec3; 7] {
+    let cubic = |a: [f64; 2], b: [f64; 2], c: [f64; 2]| {
+        a[0] * b[0] * c[0]
+            + (a[0] * b[0] * c[1] + a[0] * b[1] * c[0] + a[1] * b[0] * c[0]) / 2.0
+            + (a[0] * b[1] * c[1] + a[1] * b[0] * c[1] + a[1] * b[1] * c[0]) / 3.0
+            + a[1] * b[1] * c[1] / 4.0
+    };
+    let lane = |r: &Ramp, l: usize| [r[0][l] as f64, r[1][l] as f64];
+    let white: Ramp = [Vec4::ONE, Vec4::ZERO];
+    let mut sums = [[0.0f64; 3]; 7];
+    for row in rows {
+        for (k, sum) in sums.iter_mut().enumerate() {
+            let spectrum = if k == WHITE { &white } else { &row.basis[k] };
+            for (c, v) in sum.iter_mut().enumerate() {
+                *v += (0..N_LANES)
+                    .map(|l| cubic(lane(spectrum, l), lane(&row.d65, l), lane(&row.rgb[c], l)))
+                    .sum::<f64>();
+            }
+        }
+    }
+    let n = rows.len() as f64;
+    sums.map(|[r, g, b]| Vec3::new((r / n) as f32, (g / n) as f32, (b / n) as f32))
 }
 
 /// 1 in the hero's lane of `s`, 0 in the others.
@@ -205,6 +268,58 @@ mod tests {
             "illuminant off by {worst_illuminant}"
         );
         assert!(worst_rgb < 3e-4, "colour off by {worst_rgb} relative");
+    }
+
+    /// The closed-form expectation of an illuminant's colour over the wavelengths against the
+    /// estimator it stands for, averaged over 16 positions in each of the 4096 knot intervals
+    /// of `u` (the midpoint rule, nearly exact on these slowly varying cubics): within 2·10⁻⁶
+    /// relative, for the primaries, secondaries, greys, black and random RGBs up to 50; and
+    /// against the RGB itself within 10⁻³ (the Smits round trip and the table's interpolation).
+    /// A table whose expectations were off for one basis spectrum, or weighted the intervals
+    /// unevenly, fails the first bound.
+    #[test]
+    fn expected_illuminant_is_the_estimators_mean() {
+        let table = LaneTable::get();
+        let mut rng = Rng::new(5, 0);
+        let mut rgbs = vec![
+            Vec3::ZERO,
+            Vec3::ONE,
+            Vec3::splat(0.25),
+            Vec3::X,
+            Vec3::Y,
+            Vec3::Z,
+            Vec3::new(0.0, 1.0, 1.0),
+            Vec3::new(1.0, 0.0, 1.0),
+            Vec3::new(1.0, 1.0, 0.0),
+        ];
+        rgbs.extend((0..24).map(|_| random_rgb(&mut rng, 50.0)));
+        const PER_INTERVAL: usize = 16;
+        let n = 4096 * PER_INTERVAL;
+        let (mut worst_mean, mut worst_rgb) = (0.0f64, 0.0f32);
+        for rgb in rgbs {
+            let mut mean = glam::DVec3::ZERO;
+            for i in 0..n {
+                let s = LaneSample::new((i as f64 + 0.5) as f32 / n as f32);
+                mean += table
+                    .to_linear_srgb(&s, table.illuminant(&s, rgb), false)
+                    .as_dvec3();
+            }
+            mean /= n as f64;
+            let got = table.expected_illuminant_srgb(rgb);
+            let scale = mean.abs().max_element().max(1e-9);
+            worst_mean = worst_mean.max((got.as_dvec3() - mean).abs().max_element() / scale);
+            let scale = rgb.abs().max_element().max(1e-9);
+            worst_rgb = worst_rgb.max((got - rgb).abs().max_element() / scale);
+            if rgb == Vec3::ZERO {
+                assert_eq!(got, Vec3::ZERO);
+            }
+        }
+        // Measured: 1.1e-7 and 2.6e-4.
+        assert!(
+            worst_mean < 2e-6,
+            "off the estimator's mean by {worst_mean}"
+        );
+        assert!(worst_rgb < 1e-3, "off the RGB by {worst_rgb}");
     }
 
     /// Termination: only the hero lane counts, as `to_xyz` with the terminated pdfs.
