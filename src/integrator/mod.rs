@@ -941,16 +941,16 @@ impl<T: Traverse> Context<'_, T> {
     fn add_camera_escapes(&self, batch: &mut Batch<'_>) {
         self.look_up_escapes(batch);
         let weight = Segment::camera(0).weight * path::initial_lanes(self.settings.mode);
-        let rgbs = batch.escape_rgb.iter();
         match self.lane_table {
             None => {
-                for (radiance, &rgb) in batch.radiance.iter_mut().zip(rgbs) {
+                for (radiance, &rgb) in batch.radiance.iter_mut().zip(&batch.escape_rgb) {
                     *radiance += weight * Vec4::from((rgb, 0.0));
                 }
             }
             Some(table) => {
-                for (direct, &rgb) in batch.direct.iter_mut().zip(rgbs) {
-                    *direct += table.expected_illuminant_srgb(rgb) * weight.x;
+                table.expected_illuminant_srgb_many(&mut batch.escape_rgb);
+                for (direct, &srgb) in batch.direct.iter_mut().zip(&batch.escape_rgb) {
+                    *direct += srgb * weight.x;
                 }
             }
         }

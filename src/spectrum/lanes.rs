@@ -67,6 +67,9 @@ pub struct LaneTable {
     /// spectra of the Smits terms: white (index 6, the constant 1) and the six basis spectra
     /// ([`expected_illuminant_srgb`](Self::expected_illuminant_srgb)).
     expected: [Vec3; 7],
+    /// The vector instructions [`expected_illuminant_srgb_many`](Self::expected_illuminant_srgb_many)
+    /// runs on, detected once.
+    simd: pulp::Arch,
 }
 
 static TABLE: LazyLock<LaneTable> = LazyLock::new(LaneTable::build);
@@ -102,7 +105,11 @@ impl LaneTable {
             })
             .collect::<Vec<Row>>();
         let expected = expected_unit_srgb(&rows);
-        LaneTable { rows, expected }
+        LaneTable {
+            rows,
+            expected,
+            simd: pulp::Arch::new(),
+        }
     }
 
     /// What an illuminant-type RGB (an environment texel) seen with a lane-uniform throughput
@@ -125,6 +132,16 @@ impl LaneTable {
         let (w, [(k1, w1), (k2, w2)]) = smits_terms(unit);
         let e = &self.expected;
         (e[WHITE] * w + e[k1] * w1 + e[k2] * w2) * m
+    }
+
+    /// [`expected_illuminant_srgb`](Self::expected_illuminant_srgb) of every RGB of `rgb`, in
+    /// place: the same bits, in blocks whose loops run as wide as the CPU's vectors go (chosen
+    /// at run time; the Smits terms' orderings as selects).
+    pub fn expected_illuminant_srgb_many(&self, rgb: &mut [Vec3]) {
+        self.simd.dispatch(ExpectedBlocks {
+            expected: &self.expected,
+            rgb,
+        });
     }
 
     #[inline]
@@ -171,6 +188,85 @@ impl LaneTable {
 
 /// Index of white (the constant 1) in [`LaneTable::expected`], after the six basis spectra.
 const WHITE: usize = 6;
+
+/// [`LaneTable::expected_illuminant_srgb_many`] as a [`pulp::WithSimd`] operation.
+struct ExpectedBlocks<'a> {
+    expected: &'a [Vec3; 7],
+    rgb: &'a mut [Vec3],
+}
+
+impl pulp::WithSimd for ExpectedBlocks<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        const B: usize = 64;
+        let e = self.expected;
+        for block in self.rgb.chunks_mut(B) {
+            // The block as channel arrays, padded with black: whole vectors, no remainder.
+            let mut c = [[0.0f32; B]; 3];
+            for (i, v) in block.iter().enumerate() {
+                (c[0][i], c[1][i], c[2][i]) = (v.x, v.y, v.z);
+            }
+            let mut out = [[0.0f32; B]; 3];
+            for i in 0..B {
+                let v = expected_by_selects(e, c[0][i], c[1][i], c[2][i]);
+                (out[0][i], out[1][i], out[2][i]) = (v[0], v[1], v[2]);
+            }
+            for (i, v) in block.iter_mut().enumerate() {
+                *v = Vec3::new(out[0][i], out[1][i], out[2][i]);
+            }
+        }
+    }
+}
+
+/// [`LaneTable::expected_illuminant_srgb`] with [`split_illuminant`] and [`smits_terms`]'s
+/// index choices written as selects of values (the same predicates, the same arithmetic in the
+/// same order, so the same bits), for loops the compiler vectorises.
+#[inline(always)]
+fn expected_by_selects(e: &[Vec3; 7], r: f32, g: f32, b: f32) -> [f32; 3] {
+    let clamp = |v: f32| if v > 0.0 { v.min(f32::MAX) } else { 0.0 };
+    let (r, g, b) = (clamp(r), clamp(g), clamp(b));
+    let m = r.max(g).max(b);
+    let unit = |v: f32| if m > 0.0 { v / m } else { 0.0 };
+    let (r, g, b) = (unit(r), unit(g), unit(b));
+    let lo_r = r <= g && r <= b;
+    let lo_g = !lo_r && g <= b;
+    let hi_b = b >= g && b >= r;
+    let hi_g = !hi_b && g >= r;
+    let hi_r = !hi_b && !hi_g;
+    let pick = |is_r: bool, is_g: bool| {
+        if is_r {
+            r
+        } else if is_g {
+            g
+        } else {
+            b
+        }
+    };
+    let lo = pick(lo_r, lo_g);
+    let hi = pick(hi_r, hi_g);
+    let mid = pick(!lo_r && !hi_r, !lo_g && !hi_g);
+    let (w, w1, w2) = (lo, mid - lo, hi - mid);
+    std::array::from_fn(|k| {
+        // The secondary colour that lacks the smallest channel; the largest's primary.
+        let secondary = if lo_r {
+            e[0][k]
+        } else if lo_g {
+            e[1][k]
+        } else {
+            e[2][k]
+        };
+        let primary = if hi_r {
+            e[3][k]
+        } else if hi_g {
+            e[4][k]
+        } else {
+            e[5][k]
+        };
+        (e[WHITE][k] * w + secondary * w1 + primary * w2) * m
+    })
+}
 
 /// For each unit spectrum of the Smits terms (the six basis spectra, then white), the
 /// expectation over a hero sample `u` uniform on `[0, 1)` of the linear sRGB the table's
@@ -320,6 +416,55 @@ mod tests {
             "off the estimator's mean by {worst_mean}"
         );
         assert!(worst_rgb < 1e-3, "off the RGB by {worst_rgb}");
+    }
+
+    /// The wide kernel gives the scalar expectation's bits on every instruction set, for every
+    /// channel order and tie, black, negative, NaN and infinite components, and blocks whole,
+    /// partial and several.
+    #[test]
+    fn expected_illuminant_many_matches_one_at_a_time() {
+        let table = LaneTable::get();
+        let mut rng = Rng::new(9, 0);
+        let mut rgbs: Vec<Vec3> = (0..150).map(|_| random_rgb(&mut rng, 8.0)).collect();
+        let special = [
+            Vec3::ZERO,
+            Vec3::ONE,
+            Vec3::new(0.5, 0.5, 0.2),
+            Vec3::new(0.2, 0.5, 0.5),
+            Vec3::new(0.5, 0.2, 0.5),
+            Vec3::new(-1.0, 0.3, 0.2),
+            Vec3::new(f32::NAN, 0.3, 0.2),
+            Vec3::new(0.1, f32::INFINITY, 0.2),
+            Vec3::new(f32::MAX, 1.0, 0.0),
+            Vec3::new(1e-30, 3e-30, 2e-30),
+        ];
+        rgbs[..special.len()].copy_from_slice(&special);
+        let bits = |v: &[Vec3]| -> Vec<[u32; 3]> {
+            v.iter().map(|c| c.to_array().map(f32::to_bits)).collect()
+        };
+        for n in [150, 64, 37, 1] {
+            let input = &rgbs[..n];
+            let alone: Vec<Vec3> = input
+                .iter()
+                .map(|&c| table.expected_illuminant_srgb(c))
+                .collect();
+            let run = |f: &dyn Fn(ExpectedBlocks<'_>)| {
+                let mut rgb = input.to_vec();
+                f(ExpectedBlocks {
+                    expected: &table.expected,
+                    rgb: &mut rgb,
+                });
+                bits(&rgb)
+            };
+            let alone = bits(&alone);
+            assert_same_on_every_instruction_set!(run, alone, table.simd, "{n}");
+        }
+        let mut all = rgbs.clone();
+        table.expected_illuminant_srgb_many(&mut all);
+        assert_eq!(
+            bits(&all)[0],
+            bits(&[table.expected_illuminant_srgb(rgbs[0])])[0]
+        );
     }
 
     /// Termination: only the hero lane counts, as `to_xyz` with the terminated pdfs.
