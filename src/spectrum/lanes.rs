@@ -118,7 +118,7 @@ impl LaneTable {
     /// `[0, 1)`, the expectation of the estimator the two functions make, computed in closed form
     /// from this table's spectra. By the linearity of both in the Smits terms (module doc of
     /// `upsample`) it is `m·(w·E_white + w₁·E_k₁ + w₂·E_k₂)` with the unit spectra's
-    /// expectations precomputed ([`expected_unit_srgb`]). It equals `rgb` to within the Smits
+    /// expectations precomputed once, exactly, from the rows. It equals `rgb` to within the Smits
     /// round trip's colorimetric error and the table's interpolation (< 10⁻³ relative, tested).
     ///
     /// Used where a path's throughput is the same at every wavelength when it meets the
