@@ -810,6 +810,9 @@ impl<T: Traverse> Context<'_, T> {
         // Per path, in lanes: the pixel's key, the sample, the film stratum's corner and size.
         let lanes = &mut *batch.camera;
         let pow2 = settings.spp.is_power_of_two();
+        // Escaping paths need no wavelengths: their colour is the expectation over them
+        // ([`Context::add_camera_escapes`]). (The film jitter is drawn first either way.)
+        let wavelengths = spectral && start == Start::Tracing;
         let (key, sample) = (
             lanes.key.as_flattened_mut(),
             lanes.sample.as_flattened_mut(),
@@ -860,9 +863,7 @@ impl<T: Traverse> Context<'_, T> {
             seed: settings.seed,
             chunks: k.div_ceil(CAMERA_CHUNK),
             lanes,
-            // Escaping paths need no wavelengths: their colour is the expectation over them
-            // ([`Context::add_camera_escapes`]). (The film jitter is drawn first either way.)
-            spectral: (spectral && start == Start::Tracing).then_some(SpectralStart {
+            spectral: wavelengths.then_some(SpectralStart {
                 pow2_mask: pow2.then_some(settings.spp - 1),
                 inv_spp,
             }),
@@ -873,7 +874,7 @@ impl<T: Traverse> Context<'_, T> {
             &lanes.dx.as_flattened()[..k],
         );
         let (dy, dz) = (&lanes.dy.as_flattened()[..k], &lanes.dz.as_flattened()[..k]);
-        if spectral && start == Start::Tracing {
+        if wavelengths {
             batch
                 .samples
                 .extend(hero.iter().map(|&u| LaneSample::new(u)));
@@ -920,7 +921,7 @@ impl<T: Traverse> Context<'_, T> {
                 for (e, &rgb) in escapes {
                     let k = e.path as usize;
                     let w = e.weight;
-                    if w.x == w.y && w.x == w.z && w.x == w.w {
+                    if w == Vec4::splat(w.x) {
                         // The same throughput at every wavelength: the escape's colour is
                         // its expectation over them.
                         batch.direct[k] += table.expected_illuminant_srgb(rgb) * w.x;

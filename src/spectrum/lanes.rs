@@ -23,7 +23,7 @@
 
 use super::cie::CIE_Y_INTEGRAL;
 use super::color::XYZ_TO_LINEAR_SRGB;
-use super::upsample::{clamp_albedo, smits_terms, split_illuminant, LaneBasis};
+use super::upsample::{clamp_albedo, smits_terms, split_illuminant, LaneBasis, PRIMARY, SECONDARY};
 use super::wavelengths::{LaneSample, Wavelengths, N_LANES};
 use glam::{Vec3, Vec4};
 use std::sync::LazyLock;
@@ -223,6 +223,8 @@ impl pulp::WithSimd for ExpectedBlocks<'_> {
 /// [`LaneTable::expected_illuminant_srgb`] with [`split_illuminant`] and [`smits_terms`]'s
 /// index choices written as selects of values (the same predicates, the same arithmetic in the
 /// same order, so the same bits), for loops the compiler vectorises.
+/// (Calling `split_illuminant` itself, on a `Vec3`, kept the loop scalar: 22 → 31 ns an
+/// escaping sample.)
 #[inline(always)]
 fn expected_by_selects(e: &[Vec3; 7], r: f32, g: f32, b: f32) -> [f32; 3] {
     let clamp = |v: f32| if v > 0.0 { v.min(f32::MAX) } else { 0.0 };
@@ -250,20 +252,16 @@ fn expected_by_selects(e: &[Vec3; 7], r: f32, g: f32, b: f32) -> [f32; 3] {
     let (w, w1, w2) = (lo, mid - lo, hi - mid);
     std::array::from_fn(|k| {
         // The secondary colour that lacks the smallest channel; the largest's primary.
-        let secondary = if lo_r {
-            e[0][k]
-        } else if lo_g {
-            e[1][k]
-        } else {
-            e[2][k]
+        let of = |is_r: bool, is_g: bool, k_of: [usize; 3]| {
+            if is_r {
+                e[k_of[0]][k]
+            } else if is_g {
+                e[k_of[1]][k]
+            } else {
+                e[k_of[2]][k]
+            }
         };
-        let primary = if hi_r {
-            e[3][k]
-        } else if hi_g {
-            e[4][k]
-        } else {
-            e[5][k]
-        };
+        let (secondary, primary) = (of(lo_r, lo_g, SECONDARY), of(hi_r, hi_g, PRIMARY));
         (e[WHITE][k] * w + secondary * w1 + primary * w2) * m
     })
 }

@@ -63,6 +63,11 @@ const RED: usize = 3;
 const GREEN: usize = 4;
 const BLUE: usize = 5;
 
+/// Per channel (R, G, B): the secondary colour that lacks it, and its primary
+/// ([`smits_terms`]).
+pub(super) const SECONDARY: [usize; 3] = [CYAN, MAGENTA, YELLOW];
+pub(super) const PRIMARY: [usize; 3] = [RED, GREEN, BLUE];
+
 /// The targets (linear sRGB) of the six non-white basis spectra.
 const TARGETS: [[f64; 3]; 6] = [
     [0.0, 1.0, 1.0],
@@ -169,8 +174,6 @@ pub(super) fn clamp_albedo(rgb: Vec3) -> Vec3 {
 /// and a branch per order was mispredicted.
 #[inline]
 pub(super) fn smits_terms(rgb: Vec3) -> (f32, [(usize, f32); 2]) {
-    const SECONDARY: [usize; 3] = [CYAN, MAGENTA, YELLOW];
-    const PRIMARY: [usize; 3] = [RED, GREEN, BLUE];
     let c = [rgb.x, rgb.y, rgb.z];
     let (r, g, b) = (c[0], c[1], c[2]);
     // Ties: the smallest index is the minimum and the largest the maximum, so that they differ
