@@ -300,10 +300,8 @@ impl CameraStart<'_> {
                 let mut rng = Rng::for_keyed_sample(self.seed, l.key[c][i], l.sample[c][i]);
                 let (jx, jy) = rng.uniform2();
                 let size = l.size[c][i];
-                let d = self
-                    .raygen
-                    .direction(l.x[c][i] + jx * size, l.y[c][i] + jy * size);
-                (l.dx[c][i], l.dy[c][i], l.dz[c][i]) = (d.x, d.y, d.z);
+                // The jittered film position, until the second loop makes it a direction.
+                (l.dx[c][i], l.dy[c][i]) = (l.x[c][i] + jx * size, l.y[c][i] + jy * size);
                 if SPECTRAL {
                     let stratum = if POW2 {
                         let s = l.sample[c][i] as u32;
@@ -316,6 +314,15 @@ impl CameraStart<'_> {
                     l.hero[c][i] = (stratum as f32 + rng.uniform()) * inv_spp;
                 }
                 (l.state[c][i], l.inc[c][i]) = rng.into_parts();
+            }
+        }
+        // The directions, in a loop of their own: its short iterations (no hashing) overlap
+        // in the CPU, where the square root and division at the end of one long iteration
+        // waited for the hashes before them.
+        for c in 0..self.chunks.min(CAMERA_CHUNKS) {
+            for i in 0..CAMERA_CHUNK {
+                let d = self.raygen.direction(l.dx[c][i], l.dy[c][i]);
+                (l.dx[c][i], l.dy[c][i], l.dz[c][i]) = (d.x, d.y, d.z);
             }
         }
     }
