@@ -7,10 +7,17 @@ use specula::media::{
 use specula::Error;
 use std::path::{Path, PathBuf};
 
+/// A file of the project's shared data (`../shared` from the project root; tests and CI read it,
+/// the product does not). A missing folder fails with a message naming it, not with a bare
+/// "No such file or directory" from the first read.
 fn shared(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared")
-        .join(rel)
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared");
+    assert!(
+        root.is_dir(),
+        "these tests read the project's shared data at {} (../shared from the project root), which is missing",
+        root.display()
+    );
+    root.join(rel)
 }
 
 fn fixture(name: &str) -> PathBuf {

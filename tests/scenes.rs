@@ -54,7 +54,7 @@ fn naming_an_mpml_file_warns_once_about_unmatched_materials() {
         common::root().join("../shared/mpml/media-2013.mpml"),
         dir.join("media.mpml"),
     )
-    .unwrap();
+    .expect("the project's shared data: ../shared/mpml/media-2013.mpml from the project root");
     std::fs::write(
         dir.join("m.mtl"),
         "newmtl plastic\nillum 2\nnewmtl gold\nillum 11\nnewmtl chrome\nillum 3\n",
