@@ -1,24 +1,14 @@
 //! MPML media library: the framework's files, unit conversions, the built-in library against
 //! `shared/data/REFERENCE_VALUES.md`, and malformed input.
 
+use common::shared;
 use specula::media::{
     per_metre_to_per_unit, report, ColorKind, MediaLibrary, MediumRef, DEFAULT_METRES_PER_UNIT,
 };
 use specula::Error;
 use std::path::{Path, PathBuf};
 
-/// A file of the project's shared data (`../shared` from the project root; tests and CI read it,
-/// the product does not). A missing folder fails with a message naming it, not with a bare
-/// "No such file or directory" from the first read.
-fn shared(rel: &str) -> PathBuf {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared");
-    assert!(
-        root.is_dir(),
-        "these tests read the project's shared data at {} (../shared from the project root), which is missing",
-        root.display()
-    );
-    root.join(rel)
-}
+mod common;
 
 fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

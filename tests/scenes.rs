@@ -51,10 +51,10 @@ fn mtl_names_match_mpml_entries_exactly() {
 fn naming_an_mpml_file_warns_once_about_unmatched_materials() {
     let dir = common::temp_dir("mtl-unmatched");
     std::fs::copy(
-        common::root().join("../shared/mpml/media-2013.mpml"),
+        common::shared("mpml/media-2013.mpml"),
         dir.join("media.mpml"),
     )
-    .expect("the project's shared data: ../shared/mpml/media-2013.mpml from the project root");
+    .unwrap();
     std::fs::write(
         dir.join("m.mtl"),
         "newmtl plastic\nillum 2\nnewmtl gold\nillum 11\nnewmtl chrome\nillum 3\n",

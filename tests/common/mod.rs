@@ -35,6 +35,19 @@ pub fn asset(name: &str) -> PathBuf {
     p
 }
 
+/// A file of the project's shared data (`../shared` from the project root, beside the checkout;
+/// tests and CI read it, the product does not); panics naming the path when it is missing, so
+/// that the failure says what is absent rather than a bare "No such file or directory".
+pub fn shared(rel: &str) -> PathBuf {
+    let p = root().join("../shared").join(rel);
+    assert!(
+        p.exists(),
+        "missing {}: these tests read the project's shared data (../shared from the project root)",
+        p.display()
+    );
+    p
+}
+
 /// A fresh temporary folder for one test.
 pub fn temp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("specula-test-{}-{name}", std::process::id()));
