@@ -523,6 +523,49 @@ mod tests {
         }
     }
 
+    /// [`fresnel_conductor`] (f32) against [`fresnel_complex`] (f64) at one input, lane x (the
+    /// other lanes fixed cases), within 10⁻⁵ plus 10⁻⁶ / |a + ib|, where a + ib =
+    /// (n + ik) cos θ_t / n_i (the closed form's √(a² + b²)). Near the critical angle of a
+    /// lossless medium a + ib → 0 and R is steep in it: the f32 rounding of cos θ_i and of
+    /// s² = 1 − cos² θ_i (~10⁻⁷ absolute) moves a² + b² by as much and R by ~2·10⁻⁷ / |a + ib|,
+    /// so the tolerance grows so there, as `prop_dielectric_lanes_equal_f64`'s does with 1 / cos θ_t.
+    fn check_conductor_closed_form(
+        cos_i: f64,
+        n_i: f64,
+        n: f64,
+        k: f64,
+    ) -> Result<(), proptest::test_runner::TestCaseError> {
+        let want = fresnel_complex(cos_i, c(n_i, 0.0), c(n, k)).r;
+        let lanes = Vec4::new((n / n_i) as f32, 1.0, 2.5, 0.3);
+        let kappa = Vec4::new((k / n_i) as f32, 0.0, 3.0, 5.0);
+        let got = fresnel_conductor(cos_i as f32, lanes, kappa);
+        let eta = c(n, k);
+        let nt_cos_t = eta * cos_transmitted(c(n_i, 0.0), eta, 1.0 - cos_i * cos_i) / n_i;
+        let tol = 1e-5 + 1e-6 / nt_cos_t.norm();
+        prop_assert!(
+            (got.x as f64 - want).abs() < tol,
+            "{} vs {} (tolerance {tol})",
+            got.x,
+            want
+        );
+        prop_assert!(got.cmpge(Vec4::ZERO).all() && got.cmple(Vec4::splat(1.0 + 1e-6)).all());
+        Ok(())
+    }
+
+    /// The case proptest found 3.5·10⁻⁵ off the f64 value (the fixed 10⁻⁵ the check had then):
+    /// a lossless medium of relative index 0.264 seen 0.002° short of its critical angle, where
+    /// |a + ib| = 0.0044.
+    #[test]
+    fn conductor_closed_form_near_the_critical_angle() {
+        check_conductor_closed_form(
+            0.9645951354891196,
+            1.9886374860970863,
+            0.5245460162002951,
+            0.0,
+        )
+        .unwrap();
+    }
+
     fn snell_cos_t(cos_i: f64, n_i: f64, n_t: f64) -> Option<f64> {
         let sin2_t = (n_i / n_t).powi(2) * (1.0 - cos_i * cos_i);
         (sin2_t < 1.0).then(|| (1.0 - sin2_t).sqrt())
@@ -586,12 +629,7 @@ mod tests {
             lossless in proptest::bool::weighted(0.1),
         ) {
             let k = if lossless { 0.0 } else { k };
-            let want = fresnel_complex(cos_i, c(n_i, 0.0), c(n, k)).r;
-            let lanes = Vec4::new((n / n_i) as f32, 1.0, 2.5, 0.3);
-            let kappa = Vec4::new((k / n_i) as f32, 0.0, 3.0, 5.0);
-            let got = fresnel_conductor(cos_i as f32, lanes, kappa);
-            prop_assert!((got.x as f64 - want).abs() < 1e-5, "{} vs {}", got.x, want);
-            prop_assert!(got.cmpge(Vec4::ZERO).all() && got.cmple(Vec4::splat(1.0 + 1e-6)).all());
+            check_conductor_closed_form(cos_i, n_i, n, k)?;
         }
 
         /// The f32 four-lane form equals the f64 function lane by lane, total internal
