@@ -861,11 +861,9 @@ fn missing_file_is_an_io_error_naming_it() {
 
 #[test]
 fn non_utf8_file_is_a_parse_error() {
-    let dir = std::env::temp_dir().join(format!("specula-mpml-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir("mpml-latin1");
     let path = dir.join("latin1.mpml");
     std::fs::write(&path, b"<MPML><Material name=\"caf\xe9\"/></MPML>").unwrap();
     let err = MediaLibrary::load(&path).unwrap_err();
-    std::fs::remove_dir_all(&dir).unwrap();
     assert!(err.to_string().contains("not UTF-8"), "{err}");
 }

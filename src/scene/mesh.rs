@@ -555,17 +555,18 @@ pub fn smooth_normals(positions: &[Vec3], indices: &[[u32; 3]]) -> Vec<Vec3> {
 mod tests {
     use super::*;
 
-    fn tmp(name: &str, text: &str) -> std::path::PathBuf {
-        let dir = std::env::temp_dir().join(format!("specula-mesh-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let p = dir.join(name);
+    /// Writes `text` to `name` in the test's temporary folder (removed when it is dropped).
+    fn tmp(folder: &tempfile::TempDir, name: &str, text: &str) -> std::path::PathBuf {
+        let p = folder.path().join(name);
         std::fs::write(&p, text).unwrap();
         p
     }
 
     #[test]
     fn off_quad_is_fan_triangulated() {
+        let folder = tempfile::tempdir().unwrap();
         let p = tmp(
+            &folder,
             "q.off",
             "OFF\n# a quad\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n",
         );
@@ -577,23 +578,35 @@ mod tests {
 
     #[test]
     fn off_errors_name_the_line() {
-        let p = tmp("bad.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n");
+        let folder = tempfile::tempdir().unwrap();
+        let p = tmp(
+            &folder,
+            "bad.off",
+            "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n",
+        );
         let e = load_off(&p).unwrap_err().to_string();
         assert!(
             e.ends_with("bad.off:6: vertex index 7 is out of range 0..3"),
             "{e}"
         );
-        let p = tmp("nan.off", "OFF\n3 1 0\n0 0 0\nnan 0 0\n0 1 0\n3 0 1 2\n");
+        let p = tmp(
+            &folder,
+            "nan.off",
+            "OFF\n3 1 0\n0 0 0\nnan 0 0\n0 1 0\n3 0 1 2\n",
+        );
         assert!(load_off(&p).unwrap_err().to_string().contains("nan.off:4:"));
     }
 
     #[test]
     fn obj_with_mtl_keeps_fields() {
+        let folder = tempfile::tempdir().unwrap();
         tmp(
+            &folder,
             "m.mtl",
             "newmtl gold\nillum 11\nKd 0.1 0.2 0.3\nNi 1.5\nd 1\nKe 0 0 0\n",
         );
         let p = tmp(
+            &folder,
             "m.obj",
             "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nusemtl gold\nf 1 2 3 4\n",
         );
@@ -608,13 +621,15 @@ mod tests {
 
     #[test]
     fn obj_bad_face_names_line() {
-        let p = tmp("f.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n");
+        let folder = tempfile::tempdir().unwrap();
+        let p = tmp(&folder, "f.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n");
         let e = load_obj(&p).unwrap_err().to_string();
         assert!(e.contains("f.obj:4:"), "{e}");
     }
 
     #[test]
     fn obj_faces_tobj_would_accept_are_errors() {
+        let folder = tempfile::tempdir().unwrap();
         for (name, text, expect) in [
             (
                 "two.obj",
@@ -637,21 +652,24 @@ mod tests {
                 "min.obj:4:",
             ),
         ] {
-            let e = load_obj(&tmp(name, text)).unwrap_err().to_string();
+            let e = load_obj(&tmp(&folder, name, text)).unwrap_err().to_string();
             assert!(e.contains(expect), "{e}");
         }
     }
 
     #[test]
     fn non_finite_vertex_is_reported_at_its_line() {
+        let folder = tempfile::tempdir().unwrap();
         // Vertex 1 is unused, so tobj's single-index numbering differs from the file's.
         let p = tmp(
+            &folder,
             "nanline.obj",
             "v 0 0 0\nv 1 0 0\nv 0 1 0\nv nan 0 0\nf 2 3 4\n",
         );
         let e = load_obj(&p).unwrap_err().to_string();
         assert!(e.ends_with("nanline.obj:4: vertex 4 is not finite"), "{e}");
         let p = tmp(
+            &folder,
             "infn.obj",
             "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1e39\nf 1//1 2//1 3//1\n",
         );
@@ -661,8 +679,10 @@ mod tests {
 
     #[test]
     fn mtl_colour_with_two_numbers_is_an_error_not_a_panic() {
-        tmp("two.mtl", "newmtl a\nKd 1 1\n");
+        let folder = tempfile::tempdir().unwrap();
+        tmp(&folder, "two.mtl", "newmtl a\nKd 1 1\n");
         let p = tmp(
+            &folder,
             "two_mtl.obj",
             "mtllib two.mtl\nusemtl a\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
         );
@@ -675,7 +695,9 @@ mod tests {
 
     #[test]
     fn off_face_with_huge_vertex_count_does_not_allocate_it() {
+        let folder = tempfile::tempdir().unwrap();
         let p = tmp(
+            &folder,
             "hugeface.off",
             "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n1000000000000 0 1 2\n",
         );
@@ -689,7 +711,8 @@ mod tests {
     #[cfg(unix)]
     #[test]
     fn a_device_is_not_read() {
-        let link = tmp("zero-target", "").with_file_name("zero.obj");
+        let folder = tempfile::tempdir().unwrap();
+        let link = tmp(&folder, "zero-target", "").with_file_name("zero.obj");
         let _ = std::fs::remove_file(&link);
         std::os::unix::fs::symlink("/dev/zero", &link).unwrap();
         let e = load_mesh(&link).unwrap_err().to_string();

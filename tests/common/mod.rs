@@ -1,7 +1,7 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Runs each listed test function (taking a [`specula::accel::Backend`]) once per backend that
 /// this build contains: `mod bvh { … }` always, `mod embree { … }` with the `embree` feature.
@@ -48,12 +48,38 @@ pub fn shared(rel: &str) -> PathBuf {
     p
 }
 
-/// A fresh temporary folder for one test.
-pub fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("specula-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A fresh temporary folder for one test, named after it (`specula-test-{name}-…` in the
+/// system's temporary folder) and removed with everything in it when the guard is dropped,
+/// also when the test fails. It dereferences to its [`Path`].
+pub fn temp_dir(name: &str) -> TestDir {
+    let dir = tempfile::Builder::new()
+        .prefix(&format!("specula-test-{name}-"))
+        .tempdir()
+        .unwrap_or_else(|e| panic!("cannot create a temporary folder for test {name}: {e}"));
+    TestDir(dir)
+}
+
+/// A test's temporary folder ([`temp_dir`]).
+#[derive(Debug)]
+pub struct TestDir(tempfile::TempDir);
+
+impl std::ops::Deref for TestDir {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        self.0.path()
+    }
+}
+
+impl AsRef<Path> for TestDir {
+    fn as_ref(&self) -> &Path {
+        self.0.path()
+    }
+}
+
+impl AsRef<std::ffi::OsStr> for TestDir {
+    fn as_ref(&self) -> &std::ffi::OsStr {
+        self.0.path().as_os_str()
+    }
 }
 
 /// The head of a test scene in specula's scene format — camera, film, render settings,
