@@ -317,7 +317,7 @@ mod ffi {
         writeln!(s, "Embree: {}", specula::accel::embree::version())?;
         writeln!(
             s,
-            "{rounds} rounds of one C pass then one specula pass (Embree single rays, build quality High).\n"
+            "{rounds} rounds of one C pass then one specula pass (Embree single rays, build quality Medium, as `Options::DEFAULT`).\n"
         )?;
         writeln!(
             s,

@@ -11,9 +11,10 @@
 //! [`specula::bench::subdivide`]).
 //!
 //! Groups, per mesh `M`:
-//! - `M-build`: building Embree (build quality High, not robust: `Options::DEFAULT`) and
-//!   obvhs BVH2 and CWBVH (`BUILD_PARAMS`, obvhs' medium preset); throughput in triangles. Both
-//!   builders use all cores (Embree through TBB, obvhs through rayon).
+//! - `M-build`: building Embree (build quality Medium, not robust: `Options::DEFAULT`; and
+//!   `embree high`, build quality High, the one that adds spatial splits) and obvhs BVH2 and
+//!   CWBVH (`BUILD_PARAMS`, obvhs' medium preset); throughput in triangles. Both builders use
+//!   all cores (Embree through TBB, obvhs through rayon).
 //! - `M-camera`: closest hits of the 1024² camera rays of [`specula::bench::camera_rays`]:
 //!   Embree single rays, Embree packets of 4/8/16, obvhs BVH2 and CWBVH.
 //! - `M-incoherent`: closest hits of 1024² rays from [`specula::bench::incoherent_rays`]
@@ -27,7 +28,7 @@
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use specula::accel::bvh::{BvhAccel, BvhLayout};
 #[cfg(feature = "embree")]
-use specula::accel::embree::{EmbreeAccel, Options};
+use specula::accel::embree::{BuildQuality, EmbreeAccel, Options};
 use specula::bench::{self, Accels, Mesh, Out, RayKind, Variant};
 use std::hint::black_box;
 use std::path::Path;
@@ -91,6 +92,14 @@ fn traversal(c: &mut Criterion) {
         #[cfg(feature = "embree")]
         g.bench_function("embree", |b| {
             b.iter(|| EmbreeAccel::build_with(black_box(&shapes), Options::DEFAULT).unwrap())
+        });
+        #[cfg(feature = "embree")]
+        g.bench_function("embree high", |b| {
+            let high = Options {
+                quality: BuildQuality::High,
+                ..Options::DEFAULT
+            };
+            b.iter(|| EmbreeAccel::build_with(black_box(&shapes), high).unwrap())
         });
         for (label, layout) in [
             ("obvhs bvh2", BvhLayout::Bvh2),

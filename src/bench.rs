@@ -23,7 +23,7 @@
 //! takes the rays in chunks of [`CHUNK`] consecutive rays. [`run`] interleaves the backends
 //! pass by pass (A B C A B C …, one warm-up pass each) so that they see the same machine load,
 //! and reports the median of the timed passes. Build settings: Embree with
-//! [`Options::DEFAULT`](crate::accel::embree::Options::DEFAULT) (build quality high, not
+//! [`Options::DEFAULT`](crate::accel::embree::Options::DEFAULT) (build quality medium, not
 //! robust); obvhs with [`BUILD_PARAMS`] (its medium preset);
 //! the Rust code with whatever `-C target-cpu` the build used ([`rust_target`] says).
 

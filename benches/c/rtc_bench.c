@@ -3,7 +3,7 @@
  *
  * Reads one file written by specula::bench::write_rtc_input (a triangle mesh and a ray set),
  * builds an Embree scene the way specula does (default device, RTC_SCENE_FLAG_NONE,
- * RTC_BUILD_QUALITY_HIGH, one triangle geometry) and traces every ray with rtcIntersect1
+ * RTC_BUILD_QUALITY_MEDIUM, one triangle geometry) and traces every ray with rtcIntersect1
  * (closest hit, incoherent context, as specula's single-ray path) or with rtcOccluded1 (-o),
  * on T threads that take chunks of 4096 consecutive rays from a shared counter, storing one
  * hit record per ray.
@@ -168,7 +168,7 @@ int main(int argc, char **argv) {
   if (!device) die("cannot create an Embree device");
   scene = rtcNewScene(device);
   rtcSetSceneFlags(scene, RTC_SCENE_FLAG_NONE);
-  rtcSetSceneBuildQuality(scene, RTC_BUILD_QUALITY_HIGH);
+  rtcSetSceneBuildQuality(scene, RTC_BUILD_QUALITY_MEDIUM);
   RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
   float *vb = rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
                                       3 * sizeof(float), nv);

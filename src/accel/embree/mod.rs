@@ -25,9 +25,12 @@ use scene::Scene;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BuildQuality {
     Low,
+    /// Embree's default and specula's ([`Options::DEFAULT`]).
     Medium,
-    /// Uses spatial splits for triangles: the best choice for static scenes rendered for a
-    /// while.
+    /// Adds spatial splits for triangles. On CGAL's meshes it builds 6–8× slower than
+    /// [`Medium`](Self::Medium) (callgrind, one thread) and saves 0.1–1.6 % of the traversal
+    /// instructions (docs/performance.md, "Fourteenth pass"): it pays off only when a scene's
+    /// traversal takes seconds for every 100 ms of extra build.
     High,
 }
 
@@ -44,10 +47,11 @@ pub struct Options {
 }
 
 impl Options {
-    /// What [`EmbreeAccel::build`] uses: not robust, [`BuildQuality::High`], [`DEFAULT_PACKET`].
+    /// What [`EmbreeAccel::build`] uses: not robust, [`BuildQuality::Medium`],
+    /// [`DEFAULT_PACKET`].
     pub const DEFAULT: Options = Options {
         robust: false,
-        quality: BuildQuality::High,
+        quality: BuildQuality::Medium,
         packet: DEFAULT_PACKET,
     };
 }
