@@ -988,21 +988,34 @@ impl Sampler {
 /// v — exactly the box average of the bilinear lookup, so any texel whose neighbourhood is lit
 /// has a positive weight), times the texel's solid angle ∝ (cos θ_top − cos θ_bottom).
 fn latlong_weights(image: &EnvImage) -> Vec<f32> {
-    let (w, h) = (image.width as i64, image.height as i64);
-    let lum: Vec<f32> = image
-        .texels
-        .iter()
-        .map(|&t| luminance(Vec4::from_array(t).truncate()))
-        .collect();
-    let at = |x: i64, y: i64| lum[(y.clamp(0, h - 1) * w + x.rem_euclid(w)) as usize];
-    let tent = |f: &dyn Fn(i64) -> f32, i: i64| 0.125 * f(i - 1) + 0.75 * f(i) + 0.125 * f(i + 1);
-    let mut weights = Vec::with_capacity(lum.len());
-    for y in 0..h {
-        let band = band_height(y as usize, h as usize) as f32;
-        for x in 0..w {
-            let filtered = tent(&|yy| tent(&|xx| at(xx, yy), x), y);
-            weights.push(filtered * band);
+    let (w, h) = (image.width, image.height);
+    let tent = |a: f32, b: f32, c: f32| 0.125 * a + 0.75 * b + 0.125 * c;
+    // The filter in two passes, in the order of the 3×3 sum's terms: across each row
+    // (wrapping), then down the columns of the row sums (clamping).
+    let mut across = vec![0.0f32; w * h];
+    let mut lum = vec![0.0f32; w];
+    for (texels, out) in image.texels.chunks_exact(w).zip(across.chunks_exact_mut(w)) {
+        for (l, t) in lum.iter_mut().zip(texels) {
+            *l = luminance(Vec4::from_array(*t).truncate());
         }
+        for (x, o) in out.iter_mut().enumerate() {
+            let left = lum[if x == 0 { w - 1 } else { x - 1 }];
+            let right = lum[if x + 1 == w { 0 } else { x + 1 }];
+            *o = tent(left, lum[x], right);
+        }
+    }
+    let row = |y: usize| &across[y * w..(y + 1) * w];
+    let mut weights = Vec::with_capacity(w * h);
+    for y in 0..h {
+        let band = band_height(y, h) as f32;
+        let (above, this, below) = (row(y.saturating_sub(1)), row(y), row((y + 1).min(h - 1)));
+        weights.extend(
+            above
+                .iter()
+                .zip(this)
+                .zip(below)
+                .map(|((&a, &b), &c)| tent(a, b, c) * band),
+        );
     }
     weights
 }
@@ -1199,6 +1212,44 @@ mod tests {
 
     fn map(image: EnvImage, mapping: Mapping, rotation_deg: f32) -> Environment {
         Environment::from_image(image, mapping, rotation_deg, 1.0).unwrap()
+    }
+
+    /// The sampling weights computed texel by texel, as the 3×3 sum of the filter's doc
+    /// comment: the reference for [`latlong_weights`]' two passes.
+    fn latlong_weights_direct(image: &EnvImage) -> Vec<f32> {
+        let (w, h) = (image.width as i64, image.height as i64);
+        let lum = |x: i64, y: i64| {
+            let t = image.texels[(y.clamp(0, h - 1) * w + x.rem_euclid(w)) as usize];
+            luminance(Vec4::from_array(t).truncate())
+        };
+        let tent =
+            |f: &dyn Fn(i64) -> f32, i: i64| 0.125 * f(i - 1) + 0.75 * f(i) + 0.125 * f(i + 1);
+        let mut weights = Vec::new();
+        for y in 0..h {
+            let band = band_height(y as usize, h as usize) as f32;
+            for x in 0..w {
+                weights.push(tent(&|yy| tent(&|xx| lum(xx, yy), x), y) * band);
+            }
+        }
+        weights
+    }
+
+    #[test]
+    fn latlong_weights_equal_the_direct_sum() {
+        let mut rng = TestRng(7);
+        for (w, h) in [(1, 1), (1, 4), (2, 1), (3, 2), (5, 7), (64, 32)] {
+            let image = EnvImage::from_fn(w, h, |_, _| {
+                Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 10.0
+            })
+            .unwrap();
+            let (fast, direct) = (latlong_weights(&image), latlong_weights_direct(&image));
+            assert_eq!(fast.len(), w * h);
+            let same = fast
+                .iter()
+                .zip(&direct)
+                .all(|(a, b)| a.to_bits() == b.to_bits());
+            assert!(same, "{w}x{h}: {fast:?} != {direct:?}");
+        }
     }
 
     // ---- mappings ----

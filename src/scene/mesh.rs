@@ -431,23 +431,28 @@ pub fn load_off(path: &Path) -> Result<LoadedMesh> {
         let (l, s) = lines.next().ok_or_else(|| {
             Error::parse(path, None, format!("file ends after {k} of {nv} vertices"))
         })?;
-        let v: Vec<f32> = s
-            .split_whitespace()
-            .map(str::parse)
-            .collect::<Result<_, _>>()
-            .map_err(|_| err(l, "vertex coordinates must be numbers".into()))?;
-        if v.len() < 3 {
-            return Err(err(
-                l,
-                format!("vertex needs 3 coordinates, found {}", v.len()),
-            ));
+        let (mut xyz, mut found) = ([0.0f32; 3], 0);
+        for word in s.split_whitespace() {
+            let c: f32 = word
+                .parse()
+                .map_err(|_| err(l, "vertex coordinates must be numbers".into()))?;
+            if let Some(slot) = xyz.get_mut(found) {
+                *slot = c;
+            }
+            found += 1;
         }
-        let p = Vec3::new(v[0], v[1], v[2]);
+        if found < 3 {
+            return Err(err(l, format!("vertex needs 3 coordinates, found {found}")));
+        }
+        let p = Vec3::from(xyz);
         if !p.is_finite() {
             return Err(err(l, format!("vertex {k} is not finite")));
         }
         mesh.positions.push(p);
     }
+    // One face's indices, reused: `n` comes from the file, so nothing of its size is reserved
+    // before the indices are read.
+    let mut idx = Vec::new();
     for k in 0..nf {
         let (l, s) = lines.next().ok_or_else(|| {
             Error::parse(path, None, format!("file ends after {k} of {nf} faces"))
@@ -463,8 +468,7 @@ pub fn load_off(path: &Path) -> Result<LoadedMesh> {
                 format!("a face needs at least 3 vertices, found {n}"),
             ));
         }
-        // `n` comes from the file: no reservation of its size before the indices are read.
-        let mut idx = Vec::new();
+        idx.clear();
         for _ in 0..n {
             let i: i64 = it
                 .next()
@@ -541,10 +545,12 @@ pub fn smooth_normals(positions: &[Vec3], indices: &[[u32; 3]]) -> Vec<Vec3> {
         if n == Vec3::ZERO {
             continue;
         }
+        // Unit edges k → k+1. The corner at k lies between edge k and the reversed edge k+2;
+        // negating is exact, so cos = −(e_k · e_{k+2}) is the same number as from the two
+        // edges leaving the corner, normalised on their own.
+        let e = [0, 1, 2].map(|k| (p[(k + 1) % 3] - p[k]).normalize_or_zero());
         for k in 0..3 {
-            let a = (p[(k + 1) % 3] - p[k]).normalize_or_zero();
-            let b = (p[(k + 2) % 3] - p[k]).normalize_or_zero();
-            let angle = a.dot(b).clamp(-1.0, 1.0).acos();
+            let angle = (-e[k].dot(e[(k + 2) % 3])).clamp(-1.0, 1.0).acos();
             acc[t[k] as usize] += angle * n;
         }
     }
@@ -724,6 +730,62 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let e = load_mesh(&dir).unwrap_err().to_string();
         assert!(e.ends_with("folder.obj: a folder, not a mesh file"), "{e}");
+    }
+
+    /// Each corner's angle from the two edges leaving it, each normalised on its own.
+    fn smooth_normals_per_corner(positions: &[Vec3], indices: &[[u32; 3]]) -> Vec<Vec3> {
+        let mut acc = vec![Vec3::ZERO; positions.len()];
+        for t in indices {
+            let p = t.map(|i| positions[i as usize]);
+            let n = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
+            if n == Vec3::ZERO {
+                continue;
+            }
+            for k in 0..3 {
+                let a = (p[(k + 1) % 3] - p[k]).normalize_or_zero();
+                let b = (p[(k + 2) % 3] - p[k]).normalize_or_zero();
+                acc[t[k] as usize] += a.dot(b).clamp(-1.0, 1.0).acos() * n;
+            }
+        }
+        acc.into_iter().map(|n| n.normalize_or_zero()).collect()
+    }
+
+    #[test]
+    fn smooth_normals_are_the_corner_angle_weighted_sum() {
+        // A bumpy grid with a degenerate triangle and a sliver, and an unused vertex.
+        let (nx, ny) = (9u32, 7u32);
+        let mut positions: Vec<Vec3> = (0..ny)
+            .flat_map(|y| {
+                (0..nx).map(move |x| {
+                    let (fx, fy) = (x as f32 * 0.37, y as f32 * 0.53);
+                    Vec3::new(fx, fy, (fx * 1.7).sin() * (fy * 0.9).cos())
+                })
+            })
+            .collect();
+        let mut indices = Vec::new();
+        for y in 0..ny - 1 {
+            for x in 0..nx - 1 {
+                let i = y * nx + x;
+                indices.push([i, i + 1, i + nx + 1]);
+                indices.push([i, i + nx + 1, i + nx]);
+            }
+        }
+        indices.push([0, 0, 1]);
+        positions.push(positions[3] + Vec3::new(1e-6, 0.0, 0.0));
+        indices.push([3, 4, positions.len() as u32 - 1]);
+        positions.push(Vec3::splat(5.0));
+        let fast = smooth_normals(&positions, &indices);
+        let reference = smooth_normals_per_corner(&positions, &indices);
+        let bits = |v: &[Vec3]| {
+            v.iter()
+                .flat_map(|n| n.to_array().map(f32::to_bits))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(bits(&fast), bits(&reference));
+        // An interior vertex of the bumps: its normal is a unit vector facing +z.
+        let n = fast[(2 * nx + 3) as usize];
+        assert!((n.length() - 1.0).abs() < 1e-6 && n.z > 0.5, "{n}");
+        assert_eq!(*fast.last().unwrap(), Vec3::ZERO);
     }
 
     #[test]
