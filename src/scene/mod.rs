@@ -279,12 +279,18 @@ impl Scene {
             return Scene::build_with(file, base_dir, path, environment);
         }
         std::thread::scope(|s| {
-            let reading = s.spawn(environment);
-            Scene::build_with(file, base_dir, path, || {
-                reading
-                    .join()
-                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
-            })
+            let spawned = std::thread::Builder::new()
+                .name("specula-environment".into())
+                .spawn_scoped(s, environment);
+            match spawned {
+                Ok(reading) => Scene::build_with(file, base_dir, path, || {
+                    reading
+                        .join()
+                        .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+                }),
+                // No thread to be had: read the map on this one, after the meshes.
+                Err(_) => Scene::build_with(file, base_dir, path, environment),
+            }
         })
     }
 

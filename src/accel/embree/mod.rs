@@ -27,10 +27,11 @@ pub enum BuildQuality {
     Low,
     /// Embree's default and specula's ([`Options::DEFAULT`]).
     Medium,
-    /// Adds spatial splits for triangles. On CGAL's meshes it builds 6–8× slower than
-    /// [`Medium`](Self::Medium) (callgrind, one thread) and saves 0.1–1.6 % of the traversal
-    /// instructions (docs/performance.md, "Fourteenth pass"): it pays off only when a scene's
-    /// traversal takes seconds for every 100 ms of extra build.
+    /// Adds spatial splits for triangles. On CGAL's meshes its build takes 7–9× the
+    /// instructions of [`Medium`](Self::Medium)'s (callgrind; bunny00 112 ms against 20 ms on
+    /// two threads) and it saves 0.1–1.6 % of the traversal instructions (docs/performance.md,
+    /// "Fourteenth pass"): it pays off only when a scene's traversal takes several seconds for
+    /// every 100 ms of extra build.
     High,
 }
 
