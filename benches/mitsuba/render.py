@@ -28,6 +28,8 @@ Usage:
   benches/mitsuba/render.py --install             # create the venv and pip install mitsuba numpy
   benches/mitsuba/render.py [--scene bunny|elephant|all] [--variant V ...] [--threads 2]
                             [--repeats 3] [--json out.json] [--exr-dir DIR]
+  benches/mitsuba/render.py --write-xml DIR       # the scenes as XML for `mitsuba` (whole-process
+                                                  # timing: docs/performance.md, "Time to image")
 The script re-executes itself with the venv's python (default /tmp/mi, or $MITSUBA_VENV).
 Not part of the test suite.
 """
@@ -145,9 +147,9 @@ def auto_camera(v, fov_deg=40.0, aspect=1.0):
     return center + dist * d, center
 
 
-def build_scene(mi, name, args, tmpdir):
-    import numpy as np
-
+def prepare(name, args, outdir):
+    """Writes scene `name`'s mesh as PLY into `outdir`; returns the PLY's path, the camera's
+    origin and target, the Mitsuba max_depth and the material ("gold" or "glass")."""
     spec = SCENES[name]
     v, f = read_off(os.path.join(ASSETS, spec["mesh"]))
     if spec["rotate_y"]:
@@ -157,14 +159,19 @@ def build_scene(mi, name, args, tmpdir):
         x, z = v[:, 0].copy(), v[:, 2].copy()
         v[:, 0] = c * x + s * z
         v[:, 2] = -s * x + c * z
-    ply = os.path.join(tmpdir, f"{name}.ply")
+    ply = os.path.join(outdir, f"{name}.ply")
     write_ply(ply, v, f)
     origin, target = auto_camera(v, aspect=args.width / args.height)
-    if spec["material"] == "gold":
+    depth = (args.max_depth if args.max_depth is not None else spec["depth"]) + args.depth_offset
+    return ply, origin.tolist(), target.tolist(), depth, spec["material"]
+
+
+def build_scene(mi, name, args, tmpdir):
+    ply, origin, target, depth, material = prepare(name, args, tmpdir)
+    if material == "gold":
         bsdf = {"type": "conductor", "material": "Au"}
     else:
         bsdf = {"type": "dielectric", "int_ior": 1.5, "ext_ior": 1.0}
-    depth = (args.max_depth if args.max_depth is not None else spec["depth"]) + args.depth_offset
     T = mi.ScalarTransform4f
     return {
         "type": "scene",
@@ -173,7 +180,7 @@ def build_scene(mi, name, args, tmpdir):
             "type": "perspective",
             "fov": 40.0,
             "fov_axis": "y",
-            "to_world": T().look_at(origin=origin.tolist(), target=target.tolist(), up=[0, 1, 0]),
+            "to_world": T().look_at(origin=origin, target=target, up=[0, 1, 0]),
             "sampler": {"type": "independent", "sample_count": args.spp},
             "film": {
                 "type": "hdrfilm",
@@ -190,6 +197,50 @@ def build_scene(mi, name, args, tmpdir):
         },
         "mesh": {"type": "ply", "filename": ply, "bsdf": bsdf},
     }, depth
+
+
+def write_xml(name, args, outdir):
+    """Writes scene `name` as `outdir/name.xml` (and its PLY), the scene of `build_scene` for
+    Mitsuba's command line: `mitsuba -m VARIANT -t THREADS -o OUT.exr outdir/name.xml`."""
+    ply, origin, target, depth, material = prepare(name, args, outdir)
+    if material == "gold":
+        bsdf = '<bsdf type="conductor"><string name="material" value="Au"/></bsdf>'
+    else:
+        bsdf = ('<bsdf type="dielectric"><float name="int_ior" value="1.5"/>'
+                '<float name="ext_ior" value="1.0"/></bsdf>')
+    vec = lambda p: ", ".join(repr(float(c)) for c in p)
+    env = os.path.join(ASSETS, "env", "city.exr")
+    text = f"""<scene version="3.0.0">
+  <integrator type="path">
+    <integer name="max_depth" value="{depth}"/>
+    <boolean name="hide_emitters" value="false"/>
+  </integrator>
+  <sensor type="perspective">
+    <float name="fov" value="40"/>
+    <string name="fov_axis" value="y"/>
+    <transform name="to_world"><lookat origin="{vec(origin)}" target="{vec(target)}" up="0, 1, 0"/></transform>
+    <sampler type="independent"><integer name="sample_count" value="{args.spp}"/></sampler>
+    <film type="hdrfilm">
+      <integer name="width" value="{args.width}"/>
+      <integer name="height" value="{args.height}"/>
+      <rfilter type="box"/>
+      <string name="pixel_format" value="rgb"/>
+    </film>
+  </sensor>
+  <emitter type="envmap">
+    <string name="filename" value="{env}"/>
+    <transform name="to_world"><rotate y="1" angle="180"/></transform>
+  </emitter>
+  <shape type="ply">
+    <string name="filename" value="{ply}"/>
+    {bsdf}
+  </shape>
+</scene>
+"""
+    path = os.path.join(outdir, f"{name}.xml")
+    with open(path, "w") as f:
+        f.write(text)
+    return path
 
 
 def run_one(name, variant, args):
@@ -252,6 +303,7 @@ def main():
     ap.add_argument("--json", help="write the results as JSON to this file")
     ap.add_argument("--exr-dir", help="write the last image of each run as EXR here")
     ap.add_argument("--timeout", type=float, default=900, help="seconds allowed per scene and variant")
+    ap.add_argument("--write-xml", metavar="DIR", help="write each scene as DIR/NAME.xml (+ PLY) for Mitsuba's command line, then exit")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
 
@@ -266,6 +318,11 @@ def main():
 
     scenes = list(SCENES) if args.scene == "all" else [args.scene]
     variants = args.variant or DEFAULT_VARIANTS
+    if args.write_xml:
+        os.makedirs(args.write_xml, exist_ok=True)
+        for name in scenes:
+            print(write_xml(name, args, os.path.abspath(args.write_xml)))
+        return
     if args.child:
         # One scene and variant in this process; the result as JSON on the last stdout line.
         r = run_one(scenes[0], variants[0], args)
