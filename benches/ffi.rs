@@ -36,13 +36,21 @@ fn main() {
 #[cfg(feature = "embree")]
 mod ffi {
     use anyhow::{bail, Context, Result};
-    use specula::accel::embree::{EmbreeAccel, Options};
+    use specula::accel::embree::{BuildQuality, EmbreeAccel, Options};
     use specula::accel::Ray;
     use specula::bench::{self, median, Mesh, RayKind};
     use std::fmt::Write as _;
     use std::io::{BufRead, BufReader, Write};
     use std::path::{Path, PathBuf};
     use std::process::{Command, Stdio};
+
+    /// The scene settings of `c/rtc_bench.c` (`RTC_SCENE_FLAG_NONE`, `RTC_BUILD_QUALITY_MEDIUM`),
+    /// so that both sides trace the same BVH whatever `Options::DEFAULT` says.
+    const AS_THE_C_REFERENCE: Options = Options {
+        robust: false,
+        quality: BuildQuality::Medium,
+        ..Options::DEFAULT
+    };
 
     fn env_or<T: std::str::FromStr>(name: &str, default: T) -> Result<T> {
         match std::env::var(name) {
@@ -277,7 +285,7 @@ mod ffi {
                 );
             }
             let mesh = Mesh::load(path, 0)?;
-            let accel = EmbreeAccel::build_with(&[mesh.shape()], Options::DEFAULT)?;
+            let accel = EmbreeAccel::build_with(&[mesh.shape()], AS_THE_C_REFERENCE)?;
             let bounds = mesh.bounds();
             let camera = bench::camera_rays(&bounds, size, size);
             for kind in RayKind::ALL {
@@ -317,7 +325,7 @@ mod ffi {
         writeln!(s, "Embree: {}", specula::accel::embree::version())?;
         writeln!(
             s,
-            "{rounds} rounds of one C pass then one specula pass (Embree single rays, build quality Medium, as `Options::DEFAULT`).\n"
+            "{rounds} rounds of one C pass then one specula pass (Embree single rays, not robust, build quality Medium on both sides).\n"
         )?;
         writeln!(
             s,

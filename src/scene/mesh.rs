@@ -718,8 +718,7 @@ mod tests {
     #[test]
     fn a_device_is_not_read() {
         let folder = tempfile::tempdir().unwrap();
-        let link = tmp(&folder, "zero-target", "").with_file_name("zero.obj");
-        let _ = std::fs::remove_file(&link);
+        let link = folder.path().join("zero.obj");
         std::os::unix::fs::symlink("/dev/zero", &link).unwrap();
         let e = load_mesh(&link).unwrap_err().to_string();
         assert!(
