@@ -357,8 +357,7 @@ impl EnvImage {
 
     /// The four texels of `tap` — (x0, y0), (x1, y0), (x0, y1), (x1, y1). Columns and rows are
     /// clamped to the image once more, in integers (taps computed from f32 texel coordinates
-    /// are not exact beyond 2²⁴ texels a side), and the index to the texels (which also lets
-    /// [`LatLongBlock`]'s loop gather them without bounds checks).
+    /// are not exact beyond 2²⁴ texels a side), and the index to the texels.
     #[inline(always)]
     fn tap_texels(&self, tap: &Taps) -> [[f32; 4]; 4] {
         let (w, h) = (self.width, self.height);
@@ -555,31 +554,28 @@ impl pulp::WithSimd for LatLongBlock<'_> {
         {
             (*x, *y, *z) = (d.x, d.y, d.z);
         }
-        // The taps, field by field.
-        let (mut x0, mut x1, mut y0, mut y1) = ([0i32; B], [0i32; B], [0i32; B], [0i32; B]);
+        // The taps, field by field, and the texels' indices: rows and columns are whole
+        // numbers within the image (`latlong_tap`), so row · width + column < texels ≤ 2²⁸.
+        let image = &self.map.image;
+        let w = image.width as i32;
+        let (mut k00, mut k01, mut k10, mut k11) = ([0i32; B], [0i32; B], [0i32; B], [0i32; B]);
         let (mut tx, mut ty, mut scale) = ([0.0f32; B], [0.0f32; B], [0.0f32; B]);
         for i in 0..B {
             let tap = self.map.latlong_tap(Vec3::new(xs[i], ys[i], zs[i]));
-            (x0[i], x1[i], y0[i], y1[i]) = (tap.x0, tap.x1, tap.y0, tap.y1);
+            let (r0, r1) = (tap.y0 * w, tap.y1 * w);
+            (k00[i], k01[i], k10[i], k11[i]) = (r0 + tap.x0, r0 + tap.x1, r1 + tap.x0, r1 + tap.x1);
             (tx[i], ty[i], scale[i]) = (tap.tx, tap.ty, tap.scale);
         }
         // The bilinear blends, channel by channel: EnvImage::fetch, lane-parallel.
-        let image = &self.map.image;
-        if image.texels.is_empty() {
+        let Some(last) = image.texels.len().checked_sub(1) else {
             return;
-        }
+        };
+        // An index clamped to the texels once more (a guard, and no bounds check in the loop).
+        let at = |k: i32| image.texels[(k as u32 as usize).min(last)];
         let (mut r, mut g, mut b) = ([0.0f32; B], [0.0f32; B], [0.0f32; B]);
         for i in 0..B {
             let (fx, fy, s) = (tx[i], ty[i], scale[i]);
-            let [a, p, c, d] = image.tap_texels(&Taps {
-                x0: x0[i],
-                x1: x1[i],
-                y0: y0[i],
-                y1: y1[i],
-                tx: fx,
-                ty: fy,
-                scale: s,
-            });
+            let [a, p, c, d] = [at(k00[i]), at(k01[i]), at(k10[i]), at(k11[i])];
             let lerp = |u: f32, v: f32, f: f32| u * (1.0 - f) + v * f;
             let blend =
                 |u: f32, v: f32, q: f32, t: f32| s * lerp(lerp(u, v, fx), lerp(q, t, fx), fy);
