@@ -14,11 +14,13 @@
 //! - `scattered`: directions uniform on the sphere — the lookups of reflected and refracted
 //!   rays, which rarely find their texels in cache.
 //!
-//! One thread; throughput in lookups ("elem/s").
+//! Both sets come from specula's own generator with fixed seeds, the same on every run. One
+//! thread; throughput in lookups ("elem/s").
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use glam::Vec3;
 use specula::environment::{EnvSettings, Environment};
+use specula::rng::Rng;
 use std::hint::black_box;
 use std::path::Path;
 use std::time::Duration;
@@ -26,33 +28,19 @@ use std::time::Duration;
 /// Directions per call of `radiance_many`.
 const CALL: usize = 256;
 
-/// A small, fixed generator of uniform numbers in [0, 1) (SplitMix64), so that both sets are
-/// the same on every run.
-struct Uniform(u64);
-
-impl Uniform {
-    fn next(&mut self) -> f32 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
-    }
-}
-
 /// The `camera` set: 512×512 pixels in 16×16 tiles, one jittered sample each.
 fn camera_dirs() -> Vec<Vec3> {
     let (size, tile) = (512usize, 16usize);
     let half = (20.0f32).to_radians().tan();
     let (s, c) = (15.0f32).to_radians().sin_cos();
-    let mut rng = Uniform(1);
+    let mut rng = Rng::new(1, 0);
     let mut dirs = Vec::with_capacity(size * size);
     for ty in (0..size).step_by(tile) {
         for tx in (0..size).step_by(tile) {
             for y in ty..ty + tile {
                 for x in tx..tx + tile {
-                    let a = (2.0 * (x as f32 + rng.next()) / size as f32 - 1.0) * half;
-                    let b = (1.0 - 2.0 * (y as f32 + rng.next()) / size as f32) * half;
+                    let a = (2.0 * (x as f32 + rng.uniform()) / size as f32 - 1.0) * half;
+                    let b = (1.0 - 2.0 * (y as f32 + rng.uniform()) / size as f32) * half;
                     // (a, b, −1) tilted up about +X.
                     dirs.push(Vec3::new(a, b * c + s, b * s - c).normalize());
                 }
@@ -64,12 +52,12 @@ fn camera_dirs() -> Vec<Vec3> {
 
 /// The `scattered` set: 2¹⁸ directions uniform on the sphere.
 fn scattered_dirs() -> Vec<Vec3> {
-    let mut rng = Uniform(2);
+    let mut rng = Rng::new(2, 0);
     (0..1 << 18)
         .map(|_| {
-            let z = 1.0 - 2.0 * rng.next();
+            let z = 1.0 - 2.0 * rng.uniform();
             let r = (1.0 - z * z).max(0.0).sqrt();
-            let phi = 2.0 * std::f32::consts::PI * rng.next();
+            let phi = 2.0 * std::f32::consts::PI * rng.uniform();
             Vec3::new(r * phi.cos(), r * phi.sin(), z)
         })
         .collect()
