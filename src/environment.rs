@@ -215,8 +215,9 @@ impl fmt::Debug for EnvImage {
     }
 }
 
-/// Largest image accepted (2²⁸ texels, 3 GiB of f32 RGB), so that a corrupt header cannot ask
-/// for an absurd allocation.
+/// Largest image accepted (2²⁸ texels, 4 GiB as the lookups store them), so that a corrupt
+/// header cannot ask for an absurd allocation, and so that a texel's index fits an `i32`
+/// ([`LatLongBlock`] computes them in 32-bit lanes).
 const MAX_TEXELS: usize = 1 << 28;
 
 impl EnvImage {
@@ -284,10 +285,15 @@ impl EnvImage {
         if width == 0 || height == 0 {
             return Err(format!("image has no texels ({width}x{height})"));
         }
-        if width.checked_mul(height) != Some(texels.len()) {
+        let count = width.checked_mul(height).filter(|&n| n <= MAX_TEXELS);
+        let Some(count) = count else {
             return Err(format!(
-                "{width}x{height} image needs {} texels, got {}",
-                width * height,
+                "{width}x{height} image is larger than the {MAX_TEXELS} texels accepted"
+            ));
+        };
+        if count != texels.len() {
+            return Err(format!(
+                "{width}x{height} image needs {count} texels, got {}",
                 texels.len()
             ));
         }
@@ -555,7 +561,8 @@ impl pulp::WithSimd for LatLongBlock<'_> {
             (*x, *y, *z) = (d.x, d.y, d.z);
         }
         // The taps, field by field, and the texels' indices: rows and columns are whole
-        // numbers within the image (`latlong_tap`), so row · width + column < texels ≤ 2²⁸.
+        // numbers within the image (`latlong_tap`), so row · width + column is below the
+        // texel count, at most `MAX_TEXELS` = 2²⁸ (`EnvImage::checked`).
         let image = &self.map.image;
         let w = image.width as i32;
         let (mut k00, mut k01, mut k10, mut k11) = ([0i32; B], [0i32; B], [0i32; B], [0i32; B]);
@@ -570,7 +577,8 @@ impl pulp::WithSimd for LatLongBlock<'_> {
         let Some(last) = image.texels.len().checked_sub(1) else {
             return;
         };
-        // An index clamped to the texels once more (a guard, and no bounds check in the loop).
+        // Each index clamped to the last texel once more (a guard, and no bounds check in the
+        // loop).
         let at = |k: i32| image.texels[(k as u32 as usize).min(last)];
         let (mut r, mut g, mut b) = ([0.0f32; B], [0.0f32; B], [0.0f32; B]);
         for i in 0..B {
@@ -1682,6 +1690,16 @@ mod tests {
     fn invalid_images_and_settings_are_errors() {
         assert!(EnvImage::new(0, 4, vec![]).is_err());
         assert!(EnvImage::new(2, 2, vec![Vec3::ONE; 3]).is_err());
+        // Above `MAX_TEXELS` (the block lookups' indices are 32-bit), or a texel count that
+        // overflows: refused by size, before the texels are counted; 2²⁸ itself is not.
+        for (w, h) in [(1 << 15, (1 << 13) + 1), (usize::MAX, 2)] {
+            let err = EnvImage::new(w, h, vec![]).unwrap_err().to_string();
+            assert!(err.contains("larger than the 268435456 texels"), "{err}");
+        }
+        let err = EnvImage::new(1 << 14, 1 << 14, vec![])
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("needs 268435456 texels, got 0"), "{err}");
         let err = EnvImage::new(
             2,
             2,
