@@ -1,5 +1,5 @@
 //! Criterion benches of the environment map's lookups, [`Environment::radiance_many`], the
-//! render's largest cost outside traversal and shading on the demos (docs/performance.md,
+//! largest single part of the demos' render time outside traversal (docs/performance.md,
 //! "Fifteenth pass").
 //!
 //! ```text
@@ -7,7 +7,7 @@
 //! ```
 //! The map is Blender's `city.exr` (1024×512, `models/assets/env`, from `scripts/setup.sh
 //! --no-apt`; the bench says so and does nothing without it). Two sets of 2¹⁸ directions,
-//! looked up in calls of 256, the size of a batch's escapes in the render loop:
+//! looked up in calls of 256, a batch of the render loop's paths:
 //! - `camera`: the rays of a 40° camera looking along −Z, tilted up by 15°, through 512×512
 //!   pixels, one jittered sample each, in the render's order (16×16 tiles, then rows) — the
 //!   coherent lookups of the camera rays that meet nothing;
@@ -19,13 +19,15 @@
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use glam::Vec3;
+use specula::bench;
 use specula::environment::{EnvSettings, Environment};
 use specula::rng::Rng;
 use std::hint::black_box;
 use std::path::Path;
 use std::time::Duration;
 
-/// Directions per call of `radiance_many`.
+/// Directions per call of `radiance_many`: a batch of the render loop's paths (32 pixels × 8
+/// samples), as many as a batch out of view looks up at once.
 const CALL: usize = 256;
 
 /// The `camera` set: 512×512 pixels in 16×16 tiles, one jittered sample each.
@@ -67,14 +69,20 @@ fn lookups(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/assets/env/city.exr");
     if !path.exists() {
         eprintln!(
-            "skipped: {} is missing (scripts/setup.sh --no-apt)",
+            "environment: {} missing (scripts/setup.sh --no-apt fetches it): skipped",
             path.display()
         );
         return;
     }
-    let env = Environment::load(&EnvSettings::new(&path)).expect("city.exr loads");
+    let env = match Environment::load(&EnvSettings::new(&path)) {
+        Ok(env) => env,
+        Err(e) => return eprintln!("environment: {e}: skipped"),
+    };
+    eprintln!("environment: {}", bench::machine());
     let mut g = c.benchmark_group("environment");
-    g.sample_size(30).measurement_time(Duration::from_secs(4));
+    g.sample_size(30)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(4));
     for (name, dirs) in [("camera", camera_dirs()), ("scattered", scattered_dirs())] {
         let mut out = vec![Vec3::ZERO; CALL];
         g.throughput(Throughput::Elements(dirs.len() as u64));
