@@ -20,6 +20,7 @@
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use glam::Vec3;
 use specula::bench;
+use specula::camera::Camera;
 use specula::environment::{EnvSettings, Environment};
 use specula::rng::Rng;
 use std::hint::black_box;
@@ -30,21 +31,26 @@ use std::time::Duration;
 /// samples), as many as a batch out of view looks up at once.
 const CALL: usize = 256;
 
-/// The `camera` set: 512×512 pixels in 16×16 tiles, one jittered sample each.
+/// The `camera` set: 512×512 pixels in 16×16 tiles, one jittered sample each, through the
+/// render's own ray generator.
 fn camera_dirs() -> Vec<Vec3> {
-    let (size, tile) = (512usize, 16usize);
-    let half = (20.0f32).to_radians().tan();
+    let (size, tile) = (512u32, 16u32);
     let (s, c) = (15.0f32).to_radians().sin_cos();
+    let camera = Camera {
+        origin: Vec3::ZERO,
+        target: Vec3::new(0.0, s, -c),
+        up: Vec3::Y,
+        fov_deg: 40.0,
+    };
+    let rays = camera.rays(size, size);
     let mut rng = Rng::new(1, 0);
-    let mut dirs = Vec::with_capacity(size * size);
-    for ty in (0..size).step_by(tile) {
-        for tx in (0..size).step_by(tile) {
+    let mut dirs = Vec::with_capacity((size * size) as usize);
+    for ty in (0..size).step_by(tile as usize) {
+        for tx in (0..size).step_by(tile as usize) {
             for y in ty..ty + tile {
                 for x in tx..tx + tile {
-                    let a = (2.0 * (x as f32 + rng.uniform()) / size as f32 - 1.0) * half;
-                    let b = (1.0 - 2.0 * (y as f32 + rng.uniform()) / size as f32) * half;
-                    // (a, b, −1) tilted up about +X.
-                    dirs.push(Vec3::new(a, b * c + s, b * s - c).normalize());
+                    let (jx, jy) = rng.uniform2();
+                    dirs.push(rays.direction(x as f32 + jx, y as f32 + jy));
                 }
             }
         }
@@ -56,12 +62,7 @@ fn camera_dirs() -> Vec<Vec3> {
 fn scattered_dirs() -> Vec<Vec3> {
     let mut rng = Rng::new(2, 0);
     (0..1 << 18)
-        .map(|_| {
-            let z = 1.0 - 2.0 * rng.uniform();
-            let r = (1.0 - z * z).max(0.0).sqrt();
-            let phi = 2.0 * std::f32::consts::PI * rng.uniform();
-            Vec3::new(r * phi.cos(), r * phi.sin(), z)
-        })
+        .map(|_| bench::uniform_sphere(&mut rng))
         .collect()
 }
 

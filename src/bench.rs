@@ -203,8 +203,8 @@ pub fn camera_rays(bounds: &Bounds, width: u32, height: u32) -> Vec<Ray> {
     rays
 }
 
-/// A point uniform on the unit sphere.
-fn uniform_sphere(rng: &mut Rng) -> Vec3 {
+/// A point uniform on the unit sphere (also a uniformly random direction).
+pub fn uniform_sphere(rng: &mut Rng) -> Vec3 {
     let z = 1.0 - 2.0 * rng.uniform();
     let phi = std::f32::consts::TAU * rng.uniform();
     let r = (1.0 - z * z).max(0.0).sqrt();
