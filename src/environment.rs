@@ -371,9 +371,15 @@ impl EnvImage {
         let column = |x: i32| (x as u32 as usize).min(w - 1);
         let (r0, r1) = (row(tap.y0), row(tap.y1));
         let (c0, c1) = (column(tap.x0), column(tap.x1));
-        let last = self.texels.len().saturating_sub(1);
-        let at = |k: usize| self.texels[k.min(last)];
+        let at = |k: usize| self.texel_at(k);
         [at(r0 + c0), at(r0 + c1), at(r1 + c0), at(r1 + c1)]
+    }
+
+    /// Texel `k` of the row-major texels, the index clamped to the last one: a guard, which
+    /// also spares the loops of lookups their bounds checks.
+    #[inline(always)]
+    fn texel_at(&self, k: usize) -> [f32; 4] {
+        self.texels[k.min(self.texels.len().saturating_sub(1))]
     }
 }
 
@@ -574,12 +580,10 @@ impl pulp::WithSimd for LatLongBlock<'_> {
             (tx[i], ty[i], scale[i]) = (tap.tx, tap.ty, tap.scale);
         }
         // The bilinear blends, channel by channel: EnvImage::fetch, lane-parallel.
-        let Some(last) = image.texels.len().checked_sub(1) else {
+        if image.texels.is_empty() {
             return;
-        };
-        // Each index clamped to the last texel once more (a guard, and no bounds check in the
-        // loop).
-        let at = |k: i32| image.texels[(k as u32 as usize).min(last)];
+        }
+        let at = |k: i32| image.texel_at(k as u32 as usize);
         let (mut r, mut g, mut b) = ([0.0f32; B], [0.0f32; B], [0.0f32; B]);
         for i in 0..B {
             let (fx, fy, s) = (tx[i], ty[i], scale[i]);
