@@ -1,6 +1,6 @@
 //! Criterion benches of the environment map's lookups, [`Environment::radiance_many`], the
 //! largest single part of the demos' render time outside traversal (docs/performance.md,
-//! "Fifteenth pass").
+//! "What limits speed now").
 //!
 //! ```text
 //! cargo bench --bench environment
@@ -17,9 +17,12 @@
 //! Both sets come from specula's own generator with fixed seeds, the same on every run. One
 //! thread; throughput in lookups ("elem/s").
 
+// The ray sets and the timing of `specula bench`, which is part of the program, not the library.
+#[allow(dead_code)]
+#[path = "../src/cli/bench/suite.rs"]
+mod bench;
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use glam::Vec3;
-use specula::bench;
 use specula::camera::Camera;
 use specula::environment::{EnvSettings, Environment};
 use specula::rng::Rng;
@@ -62,7 +65,7 @@ fn camera_dirs() -> Vec<Vec3> {
 fn scattered_dirs() -> Vec<Vec3> {
     let mut rng = Rng::new(2, 0);
     (0..1 << 18)
-        .map(|_| bench::uniform_sphere(&mut rng))
+        .map(|_| specula::sampling::uniform_sphere(rng.uniform(), rng.uniform()))
         .collect()
 }
 

@@ -12,14 +12,18 @@
 //! How: the C program is compiled here with the C compiler the `cc` crate finds (`$CC`,
 //! else `cc`), against the Embree headers the crate's bindings came from, and linked with
 //! `-lembree3` (or 4). For each mesh, ray set (camera, incoherent, shadow; see
-//! [`specula::bench`]) and thread count specula writes the mesh and the rays to a file
-//! ([`specula::bench::write_rtc_input`]), starts the C program on it (same Embree device and
+//! [`bench`]) and thread count specula writes the mesh and the rays to a file
+//! ([`crate::bench::write_rtc_input`]), starts the C program on it (same Embree device and
 //! build settings, same chunks of 4096 rays per thread) and then alternates: one C pass, one
 //! specula pass, `rounds` times (A B A B …, both warmed up). Reported: median Mrays/s of each
 //! side, the ratio of the medians (specula / C), the median of the per-round ratios and the
 //! ratio of the median process CPU times (which a busy machine disturbs least); the hit counts
 //! of both sides must agree.
 
+// The ray sets and the timing of `specula bench`, which is part of the program, not the library.
+#[allow(dead_code)]
+#[path = "../src/cli/bench/suite.rs"]
+mod bench;
 #[cfg(not(feature = "embree"))]
 fn main() {
     eprintln!("ffi: specula was built without the `embree` feature: nothing to compare");
@@ -35,10 +39,10 @@ fn main() {
 
 #[cfg(feature = "embree")]
 mod ffi {
+    use crate::bench::{self, median, Mesh, RayKind};
     use anyhow::{bail, Context, Result};
     use specula::accel::embree::{BuildQuality, EmbreeAccel, Options};
     use specula::accel::Ray;
-    use specula::bench::{self, median, Mesh, RayKind};
     use std::fmt::Write as _;
     use std::io::{BufRead, BufReader, Write};
     use std::path::{Path, PathBuf};

@@ -43,6 +43,7 @@ use criterion::{BenchmarkId, Criterion, Throughput};
 use specula::accel::{Accel, Backend, Hit, Ray, Traverse};
 use specula::integrator::{self, RenderControl, RenderOutput};
 use specula::scene::{Mode, Scene};
+use specula::stats::median;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::sync::Mutex;
@@ -303,16 +304,6 @@ fn criterion_benches(c: &mut Criterion) {
     });
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
 /// The `SPECULA_RATIO_JSON` report: render vs traversal-only, alternating (render, replay,
 /// render, replay, …) so that machine load hits both alike.
 fn ratio_report(out: &Path) {
@@ -347,7 +338,7 @@ fn ratio_report(out: &Path) {
             std::hint::black_box(p.install(|| replay(all, accel)));
             ta.push(t0.elapsed().as_secs_f64());
         }
-        let (r, t, a) = (median(tr.clone()), median(tt.clone()), median(ta.clone()));
+        let (r, t, a) = (median(&tr), median(&tt), median(&ta));
         let row = serde_json::json!({
             "scene": demo.name, "mode": mode_name, "threads": threads,
             "width": scene.settings.width, "height": scene.settings.height,
@@ -493,7 +484,7 @@ fn rays_report(dir: &Path) {
                     t0.elapsed().as_secs_f64()
                 })
                 .collect();
-            let t = median(times);
+            let t = median(&times);
             println!(
             "{} t{threads}: {rays} rays, {hits} hits, traversal only {t:.3} s ({:.2} Mrays/s), {} wave / {} single / {} shadow rays -> {}",
             demo.name,

@@ -8,28 +8,32 @@
 //! Meshes: elephant, bunny00, refined_elephant, armadillo, ChineseDragon-10kv from
 //! `models/assets` (`scripts/setup.sh --no-apt`; missing ones are skipped with a message) and
 //! refined_elephant subdivided twice at bench time (1→4 midpoint splits, 1,422,848 triangles,
-//! [`specula::bench::subdivide`]).
+//! [`crate::bench::subdivide`]).
 //!
 //! Groups, per mesh `M`:
 //! - `M-build`: building Embree (build quality Medium, not robust: `Options::DEFAULT`; and
 //!   `embree high`, build quality High, the one that adds spatial splits) and obvhs BVH2 and
 //!   CWBVH (`BUILD_PARAMS`, obvhs' medium preset); throughput in triangles. Both builders use
 //!   all cores (Embree through TBB, obvhs through rayon).
-//! - `M-camera`: closest hits of the 1024² camera rays of [`specula::bench::camera_rays`]:
+//! - `M-camera`: closest hits of the 1024² camera rays of [`crate::bench::camera_rays`]:
 //!   Embree single rays, Embree packets of 4/8/16, obvhs BVH2 and CWBVH.
-//! - `M-incoherent`: closest hits of 1024² rays from [`specula::bench::incoherent_rays`]
+//! - `M-incoherent`: closest hits of 1024² rays from [`crate::bench::incoherent_rays`]
 //!   (origins uniform on the bounding sphere, aimed at points uniform in the bounding box).
-//! - `M-shadow`: occlusion of the shadow rays of [`specula::bench::shadow_rays`] (from the
+//! - `M-shadow`: occlusion of the shadow rays of [`crate::bench::shadow_rays`] (from the
 //!   camera hits towards the bounding sphere).
 //!
 //! Traversal is measured on one thread (the benchmark thread, no rayon); throughput is in rays
 //! ("elem/s" = rays/s). `specula bench` measures 1 and more threads.
 
+// The ray sets and the timing of `specula bench`, which is part of the program, not the library.
+#[allow(dead_code)]
+#[path = "../src/cli/bench/suite.rs"]
+mod bench;
+use crate::bench::{Accels, Mesh, Out, RayKind, Variant};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use specula::accel::bvh::{BvhAccel, BvhLayout};
 #[cfg(feature = "embree")]
 use specula::accel::embree::{BuildQuality, EmbreeAccel, Options};
-use specula::bench::{self, Accels, Mesh, Out, RayKind, Variant};
 use std::hint::black_box;
 use std::path::Path;
 use std::time::Duration;

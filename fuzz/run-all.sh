@@ -2,7 +2,8 @@
 # Runs every fuzz target for a fixed number of executions (default 1,000,000) and prints the
 # libFuzzer summary of each. Needs cargo-fuzz; on a stable toolchain set RUSTC_BOOTSTRAP=1.
 #   fuzz/run-all.sh [RUNS] [TARGET...]
-# Corpora grow in fuzz/corpus/<target>/ (git-ignored), crashes land in fuzz/artifacts/<target>/.
+# Corpora grow in fuzz/corpus/<target>/ (git-ignored), crashes land in fuzz/artifacts/<target>/;
+# the script exits non-zero when any target stops on a finding.
 # Seeds: fuzz/seeds/<target>/, the MPML test files, the scenes and meshes of tests/bad_inputs/.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
@@ -27,6 +28,7 @@ seed_dirs() {
     off) echo "$here/seeds/off" ;;
   esac
 }
+failed=()
 for t in "${targets[@]}"; do
   mkdir -p "corpus/$t" "artifacts/$t"
   # Seed files are copied into the corpus (libFuzzer reads every file of a seed folder, and
@@ -50,7 +52,17 @@ for t in "${targets[@]}"; do
   [ "$t" = mpml ] && max_len=65536
   echo "== $t: $runs runs"
   start=$(date +%s)
+  rc=0
   "$bin_dir/$t" "corpus/$t" "${dict[@]}" -runs="$runs" -max_len="$max_len" -timeout=10 -rss_limit_mb=2048 \
-    -artifact_prefix="artifacts/$t/" -print_final_stats=1 2>&1 | tee "artifacts/$t.log" | grep -E '^(#[0-9]+ *DONE|Done|stat::|==[0-9]+==|SUMMARY|.*(panicked|deadly signal|out-of-memory|timeout))' || true
-  echo "   wall time $(( $(date +%s) - start )) s"
+    -artifact_prefix="artifacts/$t/" -print_final_stats=1 >"artifacts/$t.log" 2>&1 || rc=$?
+  grep -E '^(#[0-9]+ *DONE|Done|stat::|==[0-9]+==|SUMMARY|.*(panicked|deadly signal|out-of-memory|timeout))' "artifacts/$t.log" || true
+  echo "   wall time $(( $(date +%s) - start )) s, exit status $rc"
+  if [ "$rc" -ne 0 ]; then
+    echo "== $t: the fuzzer stopped on a finding (exit $rc): fuzz/artifacts/$t/, log fuzz/artifacts/$t.log" >&2
+    failed+=("$t")
+  fi
 done
+if [ "${#failed[@]}" -gt 0 ]; then
+  echo "fuzz: findings in ${failed[*]}" >&2
+  exit 1
+fi

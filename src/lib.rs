@@ -39,17 +39,16 @@ macro_rules! assert_same_on_every_instruction_set {
 }
 
 pub mod accel;
-pub mod bench;
 pub mod camera;
-pub mod chart;
 pub mod environment;
 pub mod error;
-pub mod experiment;
 pub mod film;
+pub mod image_io;
 pub mod integrator;
 pub mod media;
 pub mod optics;
 pub mod rng;
+pub mod sampling;
 pub mod scene;
 pub mod spectrum;
 pub mod stats;

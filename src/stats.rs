@@ -100,6 +100,22 @@ impl RenderStats {
     }
 }
 
+/// The median of `v`: the middle value, or the mean of the two middle ones for an even count;
+/// NaN when empty.
+pub fn median(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let m = s.len() / 2;
+    if s.len() % 2 == 1 {
+        s[m]
+    } else {
+        0.5 * (s[m - 1] + s[m])
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

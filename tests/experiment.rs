@@ -4,9 +4,17 @@
 
 mod common;
 
+// The experiment is part of the `specula` program, not of the library: compile its source here.
+#[allow(dead_code)]
+#[path = "../src/cli/chart.rs"]
+mod chart;
+#[allow(dead_code)]
+#[path = "../src/cli/experiment.rs"]
+mod experiment;
+
+use crate::experiment::{AcrossRenders, Prepared, Reference, ReferenceInfo, Strategy};
 use glam::Vec3;
 use specula::accel::Backend;
-use specula::experiment::{self, AcrossRenders, Prepared, Reference, ReferenceInfo, Strategy};
 use specula::rng::Rng;
 use specula::stats::efficiency;
 

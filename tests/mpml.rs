@@ -1,7 +1,7 @@
 //! MPML media library: the framework's files, unit conversions, the built-in library against
-//! `shared/data/REFERENCE_VALUES.md`, and malformed input.
+//! the project's reference values (`tests/data/SOURCES.md`), and malformed input.
 
-use common::shared;
+use common::data;
 use specula::media::{
     per_metre_to_per_unit, report, ColorKind, MediaLibrary, MediumRef, DEFAULT_METRES_PER_UNIT,
 };
@@ -38,7 +38,7 @@ fn normal_reflectance(n: f64, k: f64) -> f64 {
 
 #[test]
 fn media_2013_loads_completely() {
-    let lib = MediaLibrary::load(shared("mpml/media-2013.mpml")).unwrap();
+    let lib = MediaLibrary::load(data("media/media-2013.mpml")).unwrap();
     let names: Vec<&str> = lib.media().iter().map(|m| m.name.as_str()).collect();
     assert_eq!(
         names,
@@ -96,7 +96,7 @@ fn media_2013_loads_completely() {
 
 #[test]
 fn media_2024_loads_completely() {
-    let lib = MediaLibrary::load(shared("mpml/media-2024.mpml")).unwrap();
+    let lib = MediaLibrary::load(data("media/media-2024.mpml")).unwrap();
     assert_eq!(lib.media().len(), 51);
     assert_eq!(lib.interfaces().len(), 20);
 
@@ -313,7 +313,7 @@ fn builtin_library_is_models_media_mpml() {
     assert_eq!(builtin.interfaces().len(), 2);
 
     // The 2013 entries are verbatim.
-    let old = MediaLibrary::load(shared("mpml/media-2013.mpml")).unwrap();
+    let old = MediaLibrary::load(data("media/media-2013.mpml")).unwrap();
     for m in old.media() {
         let renamed = if ["gold", "silver", "copper"].contains(&m.name.as_str()) {
             format!("{}_2013", m.name)
@@ -382,7 +382,7 @@ fn builtin_metals_match_reference_values() {
 
 #[test]
 fn builtin_gold_keeps_the_johnson_christy_sample_points() {
-    let csv = std::fs::read_to_string(shared("data/spectra/Au_JohnsonChristy1972.csv")).unwrap();
+    let csv = std::fs::read_to_string(data("spectra/Au_JohnsonChristy1972.csv")).unwrap();
     let rows: Vec<[f64; 3]> = csv
         .lines()
         .skip(1)
@@ -510,7 +510,7 @@ fn mtl_names_resolve_exactly() {
 
 #[test]
 fn report_lists_media_and_interfaces_in_aligned_columns() {
-    let lib = MediaLibrary::load(shared("mpml/media-2024.mpml")).unwrap();
+    let lib = MediaLibrary::load(data("media/media-2024.mpml")).unwrap();
     let text = report(&lib);
     assert!(text.contains("51 media, 20 interfaces"));
     let gold = text.lines().find(|l| l.starts_with("gold ")).unwrap();

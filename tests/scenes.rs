@@ -51,7 +51,7 @@ fn mtl_names_match_mpml_entries_exactly() {
 fn naming_an_mpml_file_warns_once_about_unmatched_materials() {
     let dir = common::temp_dir("mtl-unmatched");
     std::fs::copy(
-        common::shared("mpml/media-2013.mpml"),
+        common::data("media/media-2013.mpml"),
         dir.join("media.mpml"),
     )
     .unwrap();

@@ -58,12 +58,12 @@ pub const COHERENT_MIN_RAYS: usize = 4;
 /// Whether `rays` are coherent enough to be traced as one packet: at least
 /// [`COHERENT_MIN_RAYS`] of them, every direction within angle acos([`COHERENT_COS`]) of the
 /// first one's. A packet's rays descend the BVH together, so it only pays when they visit
-/// mostly the same nodes: on the waves of the demo renders (Embree 3.13.5, 16-wide packets,
-/// `SPECULA_WAVES=1 cargo bench --bench render`) packets took 0.32× the time of single rays on
-/// camera rays, 0.40–0.46× on the first bounce, and up to 3.6× on the scattered rays of deep
-/// glass paths. Applied per packet, this test costs 9–13 % over packets throughout on the
-/// coherent waves and is within 3 % of single rays on the scattered ones: on the glass elephant
-/// it traced all the rays 1.47× faster than single rays and 1.65× faster than packets.
+/// mostly the same nodes: on the waves of the demo renders packets are much faster than single
+/// rays on the camera rays and the first bounce, and much slower on the scattered rays of deep
+/// glass paths. Applied per packet, this test costs a little against packets throughout on the
+/// coherent waves and about matches single rays on the scattered ones, so that on the glass
+/// elephant it traces all the rays faster than either (`SPECULA_WAVES=1 cargo bench --bench
+/// render`).
 pub fn coherent(rays: &[Ray]) -> bool {
     let Some(first) = rays.first() else {
         return false;
@@ -147,7 +147,7 @@ pub trait Traverse: Sync {
 }
 
 /// Which traversal backend to use.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Backend {
     /// Intel Embree through FFI (needs the `embree` feature).
@@ -159,6 +159,9 @@ pub enum Backend {
 }
 
 impl Backend {
+    /// Every backend, whether this build contains it or not (see [`available`](Self::available)).
+    pub const ALL: [Backend; 2] = [Backend::Embree, Backend::Bvh];
+
     /// The backends this build contains.
     pub fn available() -> &'static [Backend] {
         #[cfg(feature = "embree")]

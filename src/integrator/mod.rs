@@ -31,8 +31,7 @@ use path::{Escape, MediaTable, MediumSample, PathMedia, PathTracer, Paths, Segme
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
-/// Rec. 709 / sRGB luminance weights of linear R, G, B.
-pub const LUMINANCE: Vec3 = Vec3::new(0.2126, 0.7152, 0.0722);
+use crate::spectrum::LUMINANCE;
 
 /// Edge length of the square tiles the image is rendered in.
 pub const TILE: u32 = 16;
@@ -132,8 +131,8 @@ struct TileResult {
 }
 
 /// A tile's share of the film, accumulated over the passes: its rows of the film's buffers,
-/// written in place (no per-tile copy of the film: on this VM, faulting in fresh memory costs
-/// ≈ 2 µs a page, and a render's film is 40 bytes a pixel, 96 with a variance image's
+/// written in place (no per-tile copy of the film: every page of fresh memory is a page fault,
+/// costly on a VM, and a render's film is 40 bytes a pixel, 96 with a variance image's
 /// statistics).
 struct TileFilm<'f> {
     /// The tile's top-left pixel.
@@ -405,9 +404,9 @@ pub fn render<T: Traverse>(
     control: &RenderControl<'_>,
 ) -> RenderOutput {
     // One-time set-up outside the render clock, like the scene's loading (and only where
-    // needed: building the spectra's table fits the Smits basis, ≈ 25 ms; the media's table
-    // evaluates every medium at every knot interval's ends, ≈ 1 ms for the gold bunny; the
-    // scene's bounds, for the rays' offset, visit every vertex).
+    // needed: building the spectra's table fits the Smits basis; the media's table evaluates
+    // every medium at every knot interval's ends; the scene's bounds, for the rays' offset,
+    // visit every vertex).
     let lane_table = match settings.mode {
         Mode::Spectral => Some(LaneTable::get()),
         Mode::Rgb => None,
@@ -422,8 +421,8 @@ pub fn render<T: Traverse>(
     let start = Instant::now();
     let (w, h) = (settings.width, settings.height);
     // The film mask and the film side by side: making the film is mostly the kernel faulting
-    // its pages in (≈ 2 ms for 512×512 on 2 threads), the mask a pass over the triangles
-    // (≈ 1.8 ms for bunny00), neither of which uses both threads well on its own.
+    // its pages in, the mask a pass over the triangles, neither of which uses both threads
+    // well on its own (together they are the `setup_seconds` of `specula render --stats`).
     // Every tile writes its rows of the film, so that every pass merges its samples in
     // parallel, in place (no serial step between passes, no assembly at the end).
     let (in_view, mut film) = rayon::join(
@@ -496,11 +495,12 @@ pub fn render<T: Traverse>(
 /// Renders samples `samples` of every tile: one pass. Each thread of the pool takes the next
 /// run of neighbouring tiles from one queue (row-major order) until none is left: runs of
 /// [`RUN`] tiles, shorter towards the end of the pass and single tiles last, so that a pass
-/// ends about one tile pass after its first thread runs out of work (rayon's static halving of
-/// the tile list left a thread idle for up to 18 ms at the end of a pass: the tiles' costs
-/// differ by orders of magnitude between the shapes and the background), while each thread
-/// still works on neighbouring tiles, which look up the same parts of the environment and the
-/// scene (tile by tile in turn, the two threads' tiles missed the 2 MiB L2 11 % more often).
+/// ends about one tile pass after its first thread runs out of work (with rayon's static
+/// halving of the tile list a thread idles at the end of a pass, a lower `busy_fraction` in
+/// `specula render --stats`: the tiles' costs differ by orders of magnitude between the shapes
+/// and the background), while each thread still works on neighbouring tiles, which look up the
+/// same parts of the environment and the scene (tile by tile in turn, the two threads' tiles
+/// miss the L2 more often: callgrind's cache model).
 /// Each thread makes its [`Scratch`] once per pass.
 fn render_pass<T: Traverse>(
     ctx: &Context<'_, T>,
@@ -1025,90 +1025,4 @@ impl<T: Traverse> Context<'_, T> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The camera paths of a batch start the same bits whichever vector instructions compute
-    /// them — the baseline's, AVX2 and AVX-512 where this CPU has them — as one path alone:
-    /// [`Rng::for_keyed_sample`], its two jitter numbers, then [`RayGen::ray`]; in spectral
-    /// mode then the stratum (the pixel's [`Permutation`] of the spp strata, for an spp that
-    /// is a power of two and for one that is not) and the wavelengths.
-    ///
-    /// [`RayGen::ray`]: crate::camera::RayGen::ray
-    /// [`Permutation`]: crate::rng::Permutation
-    #[test]
-    fn camera_lanes_are_the_same_on_every_instruction_set() {
-        let raygen = crate::camera::oblique_test_camera().rays(640, 480);
-        let seed = 0x5eed;
-        let mut draw = Rng::new(1, 2);
-        // (paths, spectral spp): RGB, then spectral with 16 and 12 spp.
-        for (n, spp) in [(BATCH_PIXELS * MAX_PASS_SPP, None), (37, None), (1, None)]
-            .into_iter()
-            .chain([
-                (256, Some(16u32)),
-                (37, Some(16)),
-                (200, Some(12)),
-                (5, Some(12)),
-            ])
-        {
-            let mut lanes = Box::<CameraLanes>::default();
-            let mut alone = Vec::new();
-            for k in 0..n {
-                let (c, i) = (k / CAMERA_CHUNK, k % CAMERA_CHUNK);
-                let key = Rng::pixel_key(draw.next_u32() as u64);
-                let sample = (draw.next_u32() % spp.unwrap_or(64)) as u64;
-                let (x, y) = (draw.uniform() * 640.0, draw.uniform() * 480.0);
-                let size = 0.25 + draw.uniform();
-                let strata_key = draw.next_u32();
-                (lanes.key[c][i], lanes.sample[c][i]) = (key, sample);
-                (lanes.x[c][i], lanes.y[c][i], lanes.size[c][i]) = (x, y, size);
-                let mut rng = Rng::for_keyed_sample(seed, key, sample);
-                let (jx, jy) = rng.uniform2();
-                let dir = raygen.ray(x + jx * size, y + jy * size).dir;
-                let wavelengths = spp.map(|spp| {
-                    let stratum = crate::rng::Permutation::new(spp, strata_key).get(sample as u32);
-                    // Each case gets only what start_paths gives it.
-                    if spp.is_power_of_two() {
-                        lanes.strata_key[c][i] = strata_key;
-                    } else {
-                        lanes.stratum[c][i] = stratum;
-                    }
-                    LaneSample::new((stratum as f32 + rng.uniform()) * (1.0 / spp as f32))
-                });
-                alone.push((
-                    rng.into_parts(),
-                    dir.to_array().map(f32::to_bits),
-                    wavelengths,
-                ));
-            }
-            let spectral = spp.map(|spp| SpectralStart {
-                pow2_mask: spp.is_power_of_two().then_some(spp - 1),
-                inv_spp: 1.0 / spp as f32,
-            });
-            let run = |f: &dyn Fn(CameraStart<'_>), lanes: &mut CameraLanes| {
-                f(CameraStart {
-                    raygen: &raygen,
-                    seed,
-                    chunks: n.div_ceil(CAMERA_CHUNK),
-                    lanes,
-                    spectral,
-                });
-                (0..n)
-                    .map(|k| {
-                        let (c, i) = (k / CAMERA_CHUNK, k % CAMERA_CHUNK);
-                        let d = [lanes.dx[c][i], lanes.dy[c][i], lanes.dz[c][i]];
-                        let w = spp.map(|_| LaneSample::new(lanes.hero[c][i]));
-                        ((lanes.state[c][i], lanes.inc[c][i]), d.map(f32::to_bits), w)
-                    })
-                    .collect::<Vec<_>>()
-            };
-            let mut run = |f: &dyn Fn(CameraStart<'_>)| run(f, &mut lanes);
-            assert_same_on_every_instruction_set!(
-                run,
-                alone,
-                pulp::Arch::new(),
-                "{n} paths, spp {spp:?}"
-            );
-        }
-    }
-}
+mod tests;

@@ -61,9 +61,9 @@ mod spectrum;
 
 pub use library::{
     per_metre_to_per_unit, Interface, MediaLibrary, Medium, MediumRef, ResolvedInterface,
-    Scattering, BUILTIN_MPML, DEFAULT_METRES_PER_UNIT,
+    Scattering, DEFAULT_METRES_PER_UNIT,
 };
-pub use mpml::{DEFAULT_GRID_START_NM, DEFAULT_GRID_STEP_NM};
+pub use mpml::{BUILTIN_MPML, DEFAULT_GRID_START_NM, DEFAULT_GRID_STEP_NM};
 pub use report::{report, REPORT_WAVELENGTHS_NM};
 pub use spectrum::{
     ColorKind, ComplexSpectrum, Spectrum, WavelengthUnit, HC_EV_NM, MONO_WAVELENGTH_NM,

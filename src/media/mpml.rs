@@ -24,6 +24,44 @@ const NODES_LIMIT: u32 = 4_000_000;
 /// `samples` is specula's extension: explicit sample positions.
 const DATA_ATTRIBUTES: &[&str] = &["color", "unit", "wavelengths", "values", "samples"];
 
+/// The built-in library's text (`models/media.mpml`), compiled into the binary.
+pub const BUILTIN_MPML: &str = include_str!("../../models/media.mpml");
+
+/// Reading a library from MPML: the data model ([`MediaLibrary`]) does not know its file format.
+impl MediaLibrary {
+    /// Reads and parses an MPML file. A missing or unreadable file gives [`Error::Io`];
+    /// malformed content gives [`Error::Parse`] naming the file, line and element.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        // A device or FIFO would be read until memory runs out, or block forever.
+        let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
+        if !meta.is_file() {
+            return Err(Error::parse(
+                path,
+                None,
+                "not a regular file, not an MPML file",
+            ));
+        }
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let text = String::from_utf8(bytes)
+            .map_err(|e| Error::parse(path, None, format!("not UTF-8 text: {e}")))?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses MPML text; `path` is only used in error messages.
+    pub fn parse(text: &str, path: impl AsRef<Path>) -> Result<Self> {
+        parse_library(text, path.as_ref())
+    }
+
+    /// specula's built-in library (`models/media.mpml`, embedded at compile time): the 2013
+    /// framework media, measured metals and Sellmeier dielectrics.
+    pub fn builtin() -> Self {
+        // The embedded file is tested (tests/mpml.rs), so a failure here is a build defect.
+        Self::parse(BUILTIN_MPML, "<builtin>/models/media.mpml")
+            .unwrap_or_else(|e| panic!("built-in media library is malformed: {e}"))
+    }
+}
+
 /// Parses a whole MPML document into a library; `file` names the input in errors.
 pub(crate) fn parse_library(text: &str, file: &Path) -> Result<MediaLibrary> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);

@@ -160,7 +160,7 @@ pub enum Geometry {
 }
 
 /// How a path carries colour.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Mode {
     /// Four wavelengths per path (a hero wavelength and three companions), CIE XYZ → sRGB.
@@ -270,9 +270,9 @@ impl Scene {
     /// the scene file in errors.
     ///
     /// An environment map is read (decoded, and its sampling tables built) on a thread of its
-    /// own while this one loads the meshes; the two take similar time (bunny00 and city.exr:
-    /// about 55 and 80 ms). The errors are those of reading them one after the other: a
-    /// mesh's error comes first.
+    /// own while this one loads the meshes; the two take similar time (bunny00 and city.exr,
+    /// say). The errors are those of reading them one after the other: a mesh's error comes
+    /// first.
     pub fn build(file: &SceneFile, base_dir: &Path, path: &Path) -> Result<Scene> {
         let environment = || build_environment(&file.background, base_dir);
         if file.background.environment.is_none() {

@@ -1,33 +1,18 @@
 //! Spectral colour for the path tracer's spectral mode (hero wavelengths).
 //!
-//! * [`Wavelengths`]: the four wavelengths a camera path carries — a hero sampled over
-//!   360–830 nm plus three companions rotated by 117.5 nm (pbrt-v4's scheme) — and their pdfs;
-//!   [`Wavelengths::terminate_secondary`] for dispersion.
 //! * [`cie`]: the CIE 1931 2° colour-matching functions [`cmf`], `∫ȳ` ([`CIE_Y_INTEGRAL`]) and
 //!   illuminant [`d65`], embedded from `models/cie/`.
-//! * [`to_xyz`]: the per-path Monte Carlo estimate of XYZ from the four lanes' radiance,
-//!   normalised so that a constant spectrum 1 has `Y = 1`; [`xyz_to_linear_srgb`] and back.
+//! * [`xyz_to_linear_srgb`] and back; [`luminance`].
 //! * [`upsample`]: RGB → spectrum (Smits 1999, basis refitted for sRGB/D65): reflectance-type
-//!   [`RgbAlbedoSpectrum`] and illuminant-type [`RgbIlluminantSpectrum`], and the per-path
-//!   fast path [`LaneBasis`] for textures and environment maps.
+//!   [`RgbAlbedoSpectrum`] and illuminant-type [`RgbIlluminantSpectrum`].
 //! * [`lanes`]: the renderer's path state in spectral mode — a [`LaneSample`] (8 bytes: the
-//!   four wavelengths of [`Wavelengths::sample_visible`]) and the [`LaneTable`] of every
+//!   four wavelengths a path carries: a hero over the visible range and three companions rotated
+//!   by [`LANE_SPACING`], pbrt-v4's scheme) and the [`LaneTable`] of every
 //!   spectrum a path needs at them (RGB upsampling, D65, the final colour).
 //!
-//! Typical use per camera path:
-//!
-//! ```
-//! use glam::{Vec3, Vec4};
-//! use specula::spectrum::{to_xyz, xyz_to_linear_srgb, LaneBasis, Wavelengths};
-//!
-//! let wl = Wavelengths::sample(0.37); // stratified per pixel sample
-//! let lanes = LaneBasis::new(&wl);
-//! let kd = lanes.albedo(Vec3::new(0.8, 0.3, 0.1)); // reflectance at the 4 wavelengths
-//! let env = lanes.illuminant(Vec3::ONE); // radiance of an RGB (1, 1, 1) sky
-//! let radiance: Vec4 = kd * env; // one diffuse bounce, say
-//! let rgb = xyz_to_linear_srgb(to_xyz(radiance, &wl)); // accumulate over samples
-//! assert!(rgb.is_finite());
-//! ```
+//! The crate keeps a reference pair for its tests, `Wavelengths` (four wavelengths with their
+//! pdfs, for any sampling density) and `LaneBasis` (Smits' basis at them): the renderer's
+//! [`LaneSample`] and [`LaneTable`] are tested to give the same values.
 
 pub mod cie;
 mod color;
@@ -37,9 +22,12 @@ pub mod upsample;
 mod wavelengths;
 
 pub use cie::{cmf, d65, d65_normalised, spectrum_to_xyz, CIE_Y_INTEGRAL, LAMBDA_MAX, LAMBDA_MIN};
+#[cfg(test)]
+pub(crate) use color::to_xyz;
 pub use color::{
-    linear_srgb_to_xyz, to_xyz, xyz_to_linear_srgb, LINEAR_SRGB_TO_XYZ, XYZ_TO_LINEAR_SRGB,
+    linear_srgb_to_xyz, luminance, xyz_to_linear_srgb, LINEAR_SRGB_TO_XYZ, LUMINANCE,
+    XYZ_TO_LINEAR_SRGB,
 };
 pub use lanes::LaneTable;
-pub use upsample::{LaneBasis, RgbAlbedoSpectrum, RgbIlluminantSpectrum};
-pub use wavelengths::{visible_pdf, LaneSample, Wavelengths, LANE_SPACING, N_LANES};
+pub use upsample::{RgbAlbedoSpectrum, RgbIlluminantSpectrum};
+pub use wavelengths::{visible_pdf, LaneSample, LANE_SPACING, N_LANES};

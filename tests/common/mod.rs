@@ -35,16 +35,11 @@ pub fn asset(name: &str) -> PathBuf {
     p
 }
 
-/// A file of the project's shared data (`../shared` from the project root, beside the checkout;
-/// tests and CI read it, the product does not); panics naming the path when it is missing, so
-/// that the failure says what is absent rather than a bare "No such file or directory".
-pub fn shared(rel: &str) -> PathBuf {
-    let p = root().join("../shared").join(rel);
-    assert!(
-        p.exists(),
-        "missing {}: these tests read the project's shared data (../shared from the project root)",
-        p.display()
-    );
+/// A file of the tests' own data (`tests/data/`, committed; its `SOURCES.md` says where each
+/// file comes from); panics naming the path when it is missing.
+pub fn data(rel: &str) -> PathBuf {
+    let p = root().join("tests/data").join(rel);
+    assert!(p.exists(), "missing test data {}", p.display());
     p
 }
 

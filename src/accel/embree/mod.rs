@@ -27,11 +27,11 @@ pub enum BuildQuality {
     Low,
     /// Embree's default and specula's ([`Options::DEFAULT`]).
     Medium,
-    /// Adds spatial splits for triangles. On CGAL's meshes its build takes 7–9× the
-    /// instructions of [`Medium`](Self::Medium)'s (callgrind; bunny00 112 ms against 20 ms on
-    /// two threads) and it saves 0.1–1.6 % of the traversal instructions (docs/performance.md,
-    /// "Fourteenth pass"): it pays off only when a scene's traversal takes several seconds for
-    /// every 100 ms of extra build.
+    /// Adds spatial splits for triangles. On CGAL's meshes its build takes several times as
+    /// long as [`Medium`](Self::Medium)'s (`cargo bench --bench traversal -- build`) and it
+    /// saves only a small share of the traversal instructions (callgrind; docs/performance.md,
+    /// "What limits speed now"): it pays off only when a scene's traversal takes far longer
+    /// than the extra build.
     High,
 }
 
@@ -63,10 +63,9 @@ impl Default for Options {
     }
 }
 
-/// The default packet width of [`Traverse::intersect_many`]. On 1M coherent camera rays (8x8
-/// tiles, a 320k-triangle height field and 20 spheres, Embree 3.13.5) packets of 4/8/16 took
-/// about 0.65/0.5/0.47 of the time of single rays, with the AVX-512 kernels and with Embree
-/// forced to AVX2 alike; 16 was never slower than 8.
+/// The default packet width of [`Traverse::intersect_many`]. On coherent camera rays packets
+/// of 16 are the fastest of 4/8/16 where Embree has 16-wide kernels, and not slower than 8
+/// with Embree forced to AVX2 (`cargo bench --bench traversal`, the `M-camera` groups).
 pub const DEFAULT_PACKET: PacketSize = PacketSize::X16;
 
 /// A committed Embree scene over a list of shapes.

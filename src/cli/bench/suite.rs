@@ -23,22 +23,24 @@
 //! takes the rays in chunks of [`CHUNK`] consecutive rays. [`run`] interleaves the backends
 //! pass by pass (A B C A B C …, one warm-up pass each) so that they see the same machine load,
 //! and reports the median of the timed passes. Build settings: Embree with
-//! [`Options::DEFAULT`](crate::accel::embree::Options::DEFAULT) (build quality medium, not
+//! [`Options::DEFAULT`](specula::accel::embree::Options::DEFAULT) (build quality medium, not
 //! robust); obvhs with [`BUILD_PARAMS`] (its medium preset);
 //! the Rust code with whatever `-C target-cpu` the build used ([`rust_target`] says).
 
-use crate::accel::bvh::{BvhAccel, BvhLayout, BUILD_PARAMS};
-#[cfg(feature = "embree")]
-use crate::accel::embree::{EmbreeAccel, Options, PacketSize};
-use crate::accel::{Hit, Ray, Shape, Traverse};
-use crate::camera::{Bounds, Camera, AUTO_FOV_DEG};
-use crate::error::{Error, Result};
-use crate::rng::Rng;
 use glam::Vec3;
 use rayon::prelude::*;
+use specula::accel::bvh::{BvhAccel, BvhLayout, BUILD_PARAMS};
+#[cfg(feature = "embree")]
+use specula::accel::embree::{EmbreeAccel, Options, PacketSize};
+use specula::accel::{Hit, Ray, Shape, Traverse};
+use specula::camera::{Bounds, Camera, AUTO_FOV_DEG};
+use specula::error::{Error, Result};
+use specula::rng::Rng;
+use specula::sampling::uniform_sphere;
+pub use specula::stats::median;
 use std::collections::HashMap;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 /// Rays a thread takes at a time (16 tiles of 16 × 16 camera rays).
@@ -55,7 +57,7 @@ pub const INCOHERENT_SEED: u64 = 0x1C0;
 pub const SHADOW_SEED: u64 = 0x5AD;
 
 /// The ray sets.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum RayKind {
     /// Closest hits of primary rays from the automatic camera.
     Camera,
@@ -82,6 +84,12 @@ impl RayKind {
     }
 }
 
+impl std::fmt::Display for RayKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// A triangle mesh to benchmark.
 #[derive(Debug, Clone)]
 pub struct Mesh {
@@ -95,7 +103,7 @@ impl Mesh {
     /// Loads an OFF or OBJ file (all its triangles, materials ignored) and applies
     /// `subdivisions` rounds of [`subdivide`].
     pub fn load(path: &Path, subdivisions: u32) -> Result<Mesh> {
-        let mesh = crate::scene::mesh::load_mesh(path)?;
+        let mesh = specula::scene::mesh::load_mesh(path)?;
         let name = path.file_stem().map_or_else(
             || path.display().to_string(),
             |s| s.to_string_lossy().into(),
@@ -171,7 +179,7 @@ pub fn subdivide(positions: &[Vec3], indices: &[[u32; 3]]) -> (Vec<Vec3>, Vec<[u
 }
 
 /// The pixel of the `k`-th ray inside a tile (Morton order): even bits give x, odd bits y.
-fn morton_xy(k: u32) -> (u32, u32) {
+pub(crate) fn morton_xy(k: u32) -> (u32, u32) {
     let compact = |mut v: u32| {
         v &= 0x5555_5555;
         v = (v | (v >> 1)) & 0x3333_3333;
@@ -203,14 +211,6 @@ pub fn camera_rays(bounds: &Bounds, width: u32, height: u32) -> Vec<Ray> {
     rays
 }
 
-/// A point uniform on the unit sphere (also a uniformly random direction).
-pub fn uniform_sphere(rng: &mut Rng) -> Vec3 {
-    let z = 1.0 - 2.0 * rng.uniform();
-    let phi = std::f32::consts::TAU * rng.uniform();
-    let r = (1.0 - z * z).max(0.0).sqrt();
-    Vec3::new(r * phi.cos(), r * phi.sin(), z)
-}
-
 /// `n` incoherent rays: origin uniform on the bounding sphere of `bounds`, aimed at a point
 /// uniform in `bounds`, direction normalised (see the module documentation).
 pub fn incoherent_rays(bounds: &Bounds, n: usize, seed: u64) -> Vec<Ray> {
@@ -219,7 +219,7 @@ pub fn incoherent_rays(bounds: &Bounds, n: usize, seed: u64) -> Vec<Ray> {
     let d = bounds.diagonal();
     (0..n)
         .map(|_| {
-            let o = c + r * uniform_sphere(&mut rng);
+            let o = c + r * uniform_sphere(rng.uniform(), rng.uniform());
             let target = bounds.min + d * Vec3::new(rng.uniform(), rng.uniform(), rng.uniform());
             Ray::new(o, (target - o).normalize_or(Vec3::Z))
         })
@@ -236,7 +236,7 @@ pub fn shadow_rays(bounds: &Bounds, camera: &[Ray], hits: &[Option<Hit>], seed: 
         .zip(hits)
         .filter_map(|(ray, hit)| hit.map(|h| ray.at(h.t)))
         .map(|p| {
-            let q = c + r * uniform_sphere(&mut rng);
+            let q = c + r * uniform_sphere(rng.uniform(), rng.uniform());
             Ray::segment(p, q - p, 1e-4, 1.0 - 1e-4)
         })
         .collect()
@@ -487,17 +487,6 @@ impl Timing {
         let min_s = self.seconds.iter().copied().fold(f64::INFINITY, f64::min);
         let r = |s: f64| self.rays as f64 / s.max(1e-12) / 1e6;
         (r(max_s), r(min_s))
-    }
-}
-
-/// The median (mean of the two middle values for an even count; NaN for none).
-pub fn median(values: &[f64]) -> f64 {
-    let mut v = values.to_vec();
-    v.sort_by(f64::total_cmp);
-    match v.len() {
-        0 => f64::NAN,
-        n if n % 2 == 1 => v[n / 2],
-        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
     }
 }
 
@@ -784,7 +773,7 @@ pub fn settings() -> String {
         let _ = write!(
             s,
             "{}; build quality {:?}, robust {}; ",
-            crate::accel::embree::version(),
+            specula::accel::embree::version(),
             o.quality,
             o.robust
         );
@@ -801,256 +790,6 @@ pub fn settings() -> String {
     s
 }
 
-impl Report {
-    /// The Mrays/s (wall clock, CPU) of the "embree" single-ray row (else the first row) of the
-    /// same mesh, ray set and thread count: the reference of the ratio columns.
-    fn reference(&self, row: &Row) -> (f64, f64) {
-        let same = |r: &&Row| r.mesh == row.mesh && r.kind == row.kind && r.threads == row.threads;
-        self.rows
-            .iter()
-            .filter(same)
-            .find(|r| r.variant == "embree")
-            .or_else(|| self.rows.iter().find(same))
-            .map_or((f64::NAN, f64::NAN), |r| {
-                (r.timing.mrays(), r.timing.mrays_cpu())
-            })
-    }
-
-    /// The Mrays/s of `variant` on the same mesh and ray set at `threads`.
-    pub fn mrays(&self, mesh: &str, kind: RayKind, threads: usize, variant: &str) -> Option<f64> {
-        self.rows
-            .iter()
-            .find(|r| {
-                r.mesh == mesh && r.kind == kind && r.threads == threads && r.variant == variant
-            })
-            .map(|r| r.timing.mrays())
-    }
-
-    /// The report as Markdown: circumstances, build times, then one table row per measurement
-    /// (median Mrays/s, range of the passes, ratio to Embree single rays, the same per CPU
-    /// second, hit count).
-    pub fn table(&self) -> String {
-        let mut s = String::new();
-        let _ = writeln!(s, "Machine: {}", self.machine);
-        let _ = writeln!(
-            s,
-            "Load average (1/5/15 min): {} before, {} after",
-            self.load_before, self.load_after
-        );
-        let _ = writeln!(s, "Settings: {}", self.settings);
-        let _ = writeln!(
-            s,
-            "Median of {} passes per line, backends interleaved pass by pass; chunks of {CHUNK} rays per thread.\n",
-            self.reps
-        );
-        let _ = writeln!(s, "| mesh | triangles | build (s) |");
-        let _ = writeln!(s, "|---|---:|---|");
-        for b in &self.builds {
-            let t: Vec<String> = b
-                .seconds
-                .iter()
-                .map(|(n, t)| format!("{n} {t:.3}"))
-                .collect();
-            let _ = writeln!(s, "| {} | {} | {} |", b.mesh, b.triangles, t.join(", "));
-        }
-        let _ = writeln!(s);
-        let _ = writeln!(
-            s,
-            "| mesh | rays | threads | backend | Mrays/s | range | × embree | Mrays/CPU-s | × embree (CPU) | hits |"
-        );
-        let _ = writeln!(s, "|---|---|---:|---|---:|---:|---:|---:|---:|---:|");
-        for r in &self.rows {
-            let (lo, hi) = r.timing.mrays_range();
-            let (reference, reference_cpu) = self.reference(r);
-            let _ = writeln!(
-                s,
-                "| {} | {} {} | {} | {} | {:.2} | {:.2}–{:.2} | {:.2} | {:.2} | {:.2} | {} |",
-                r.mesh,
-                r.kind.name(),
-                r.timing.rays,
-                r.threads,
-                r.variant,
-                r.timing.mrays(),
-                lo,
-                hi,
-                r.timing.mrays() / reference,
-                r.timing.mrays_cpu(),
-                r.timing.mrays_cpu() / reference_cpu,
-                r.hits
-            );
-        }
-        s
-    }
-
-    /// A PNG chart: one panel per mesh, ray set and thread count, one bar per variant
-    /// (median Mrays/s, labelled), colours by variant.
-    pub fn write_chart(&self, path: &Path) -> Result<()> {
-        use plotters::prelude::*;
-        let mut groups: Vec<(String, RayKind, usize)> = Vec::new();
-        for r in &self.rows {
-            let g = (r.mesh.clone(), r.kind, r.threads);
-            if !groups.contains(&g) {
-                groups.push(g);
-            }
-        }
-        let mut variants: Vec<String> = Vec::new();
-        for r in &self.rows {
-            if !variants.contains(&r.variant) {
-                variants.push(r.variant.clone());
-            }
-        }
-        let palette = [
-            RGBColor(31, 119, 180),
-            RGBColor(174, 199, 232),
-            RGBColor(107, 174, 214),
-            RGBColor(8, 69, 148),
-            RGBColor(255, 127, 14),
-            RGBColor(214, 39, 40),
-            RGBColor(44, 160, 44),
-        ];
-        let colour = |v: &str| {
-            let i = variants.iter().position(|x| x == v).unwrap_or(0);
-            palette[i % palette.len()]
-        };
-        let cols = groups.len().clamp(1, 3);
-        let rows_n = groups.len().div_ceil(cols).max(1);
-        let (pw, ph) = (520u32, 300u32);
-        let header = 60u32;
-        let (w, h) = (pw * cols as u32, ph * rows_n as u32 + header);
-        let title = format!("specula bench — {}", self.machine);
-        let sub = format!(
-            "median Mrays/s of {} passes; load {} → {}",
-            self.reps, self.load_before, self.load_after
-        );
-        crate::chart::write_png_chart(path, w, h, |root| {
-            let e = |e: &dyn std::fmt::Display| e.to_string();
-            let (top, body) = root.split_vertically(header);
-            top.draw(&Text::new(
-                title.clone(),
-                (10, 8),
-                (crate::chart::FONT, crate::chart::TITLE).into_font(),
-            ))
-            .map_err(|x| e(&x))?;
-            top.draw(&Text::new(
-                sub.clone(),
-                (10, 34),
-                (crate::chart::FONT, crate::chart::SUBTITLE).into_font(),
-            ))
-            .map_err(|x| e(&x))?;
-            let panels = body.split_evenly((rows_n, cols));
-            for ((mesh, kind, threads), panel) in groups.iter().zip(panels.iter()) {
-                let bars: Vec<&Row> = self
-                    .rows
-                    .iter()
-                    .filter(|r| &r.mesh == mesh && r.kind == *kind && r.threads == *threads)
-                    .collect();
-                let ymax = bars
-                    .iter()
-                    .map(|r| r.timing.mrays())
-                    .fold(0.0, f64::max)
-                    .max(1e-3)
-                    * 1.18;
-                let labels: Vec<String> = bars.iter().map(|r| r.variant.clone()).collect();
-                let n = bars.len();
-                let caption = format!(
-                    "{mesh} · {} · {threads} thread{}",
-                    kind.name(),
-                    if *threads == 1 { "" } else { "s" }
-                );
-                let mut chart = ChartBuilder::on(panel)
-                    .caption(caption, (crate::chart::FONT, crate::chart::CAPTION))
-                    .margin(8)
-                    .x_label_area_size(28)
-                    .y_label_area_size(44)
-                    .build_cartesian_2d((0..n.max(2) - 1).into_segmented(), 0.0..ymax)
-                    .map_err(|x| e(&x))?;
-                chart
-                    .configure_mesh()
-                    .disable_x_mesh()
-                    .y_max_light_lines(1)
-                    .y_desc("Mrays/s")
-                    .x_labels(n)
-                    .x_label_formatter(&|v| match v {
-                        SegmentValue::CenterOf(i) | SegmentValue::Exact(i) => {
-                            labels.get(*i).cloned().unwrap_or_default()
-                        }
-                        SegmentValue::Last => String::new(),
-                    })
-                    .label_style((crate::chart::FONT, crate::chart::LABEL))
-                    .axis_desc_style((crate::chart::FONT, crate::chart::AXIS))
-                    .draw()
-                    .map_err(|x| e(&x))?;
-                chart
-                    .draw_series(bars.iter().enumerate().map(|(i, r)| {
-                        let mut bar = Rectangle::new(
-                            [
-                                (SegmentValue::Exact(i), 0.0),
-                                (SegmentValue::Exact(i + 1), r.timing.mrays()),
-                            ],
-                            colour(&r.variant).filled(),
-                        );
-                        bar.set_margin(0, 0, 6, 6);
-                        bar
-                    }))
-                    .map_err(|x| e(&x))?;
-                chart
-                    .draw_series(bars.iter().enumerate().map(|(i, r)| {
-                        Text::new(
-                            format!("{:.1}", r.timing.mrays()),
-                            (SegmentValue::CenterOf(i), r.timing.mrays() + 0.02 * ymax),
-                            TextStyle::from((crate::chart::FONT, crate::chart::LABEL).into_font())
-                                .pos(plotters::style::text_anchor::Pos::new(
-                                    plotters::style::text_anchor::HPos::Center,
-                                    plotters::style::text_anchor::VPos::Bottom,
-                                )),
-                        )
-                    }))
-                    .map_err(|x| e(&x))?;
-            }
-            Ok(())
-        })
-    }
-}
-
-/// `specula bench`: traversal throughput of every backend on a mesh, as a table and a chart.
-#[derive(Debug, Clone, clap::Args)]
-pub struct BenchArgs {
-    /// Mesh file (.off or .obj); may be repeated. Default: models/assets/bunny00.off.
-    #[arg(long = "mesh", value_name = "FILE")]
-    pub meshes: Vec<PathBuf>,
-    /// Subdivide the meshes N times before measuring (1→4 midpoint split: ×4^N triangles).
-    #[arg(long, default_value_t = 0, value_name = "N")]
-    pub subdivide: u32,
-    /// The standard suite: elephant, bunny00, refined_elephant, armadillo, ChineseDragon-10kv
-    /// from models/assets and refined_elephant subdivided twice (1.42 M triangles).
-    #[arg(long, conflicts_with_all = ["meshes", "subdivide"])]
-    pub suite: bool,
-    /// Ray sets, comma-separated.
-    #[arg(long = "rays", value_enum, value_delimiter = ',', default_values_t = RayKind::ALL.to_vec())]
-    pub kinds: Vec<RayKind>,
-    /// Thread counts, comma-separated. Default: 1 and all cores.
-    #[arg(long, value_delimiter = ',', value_name = "N")]
-    pub threads: Vec<usize>,
-    /// Timed passes per backend (the median is reported).
-    #[arg(long, default_value_t = 5)]
-    pub reps: usize,
-    /// Camera resolution (SIZE × SIZE rays; the incoherent set has as many).
-    #[arg(long, default_value_t = SIZE)]
-    pub size: u32,
-    /// Leave out the Embree packet variants (4/8/16) of the camera and incoherent rays.
-    #[arg(long)]
-    pub no_packets: bool,
-    /// The chart (PNG).
-    #[arg(long, default_value = "bench.png", value_name = "FILE.png")]
-    pub chart: PathBuf,
-    /// Also write the table (Markdown) to this file.
-    #[arg(long, value_name = "FILE.md")]
-    pub table: Option<PathBuf>,
-    /// Folder of the suite's meshes.
-    #[arg(long, default_value = "models/assets", value_name = "DIR")]
-    pub assets: PathBuf,
-}
-
 /// The meshes of `--suite`: (file stem, subdivisions).
 pub const SUITE: [(&str, u32); 6] = [
     ("elephant", 0),
@@ -1060,67 +799,6 @@ pub const SUITE: [(&str, u32); 6] = [
     ("ChineseDragon-10kv", 0),
     ("refined_elephant", 2),
 ];
-
-/// Loads the meshes `args` names.
-pub fn load_meshes(args: &BenchArgs) -> Result<Vec<Mesh>> {
-    let specs: Vec<(PathBuf, u32)> = if args.suite {
-        SUITE
-            .iter()
-            .map(|(m, s)| (args.assets.join(format!("{m}.off")), *s))
-            .collect()
-    } else if args.meshes.is_empty() {
-        vec![(args.assets.join("bunny00.off"), args.subdivide)]
-    } else {
-        args.meshes
-            .iter()
-            .map(|m| (m.clone(), args.subdivide))
-            .collect()
-    };
-    specs
-        .iter()
-        .map(|(path, sub)| {
-            if !path.exists() {
-                return Err(Error::invalid(format!(
-                    "{}: no such mesh (scripts/setup.sh --no-apt fetches the test meshes into models/assets)",
-                    path.display()
-                )));
-            }
-            Mesh::load(path, *sub)
-        })
-        .collect()
-}
-
-/// Runs `specula bench`: prints progress to stderr, the table to stdout, writes the chart (and
-/// the table, if asked).
-pub fn bench_command(args: &BenchArgs) -> Result<()> {
-    if args.reps == 0 || args.size == 0 || args.threads.contains(&0) {
-        return Err(Error::invalid(
-            "--reps, --size and --threads must be at least 1",
-        ));
-    }
-    crate::film::Format::from_path(&args.chart)?;
-    let meshes = load_meshes(args)?;
-    let config = Config {
-        kinds: args.kinds.clone(),
-        threads: if args.threads.is_empty() {
-            default_threads()
-        } else {
-            args.threads.clone()
-        },
-        reps: args.reps,
-        size: args.size,
-        packets: !args.no_packets,
-    };
-    let report = run(&meshes, &config, &mut |m| eprintln!("specula bench: {m}"))?;
-    let table = report.table();
-    print!("{table}");
-    if let Some(path) = &args.table {
-        std::fs::write(path, &table).map_err(|e| Error::io(path, e))?;
-    }
-    report.write_chart(&args.chart)?;
-    eprintln!("specula bench: chart written to {}", args.chart.display());
-    Ok(())
-}
 
 /// Writes the input of the C reference program `benches/c/rtc_bench.c`: the mesh and the rays
 /// in one little-endian file: `b"SPECRAYS"`, `u32` version (1), vertex, triangle and ray counts
@@ -1178,139 +856,3 @@ pub fn embree_occluded(accel: &EmbreeAccel, rays: &[Ray], out: &mut [bool]) {
 /// C reference program against the same library.
 #[cfg(feature = "embree")]
 pub const EMBREE_HEADER: &str = env!("SPECULA_EMBREE_HEADER");
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// An octahedron: 8 triangles around the origin.
-    fn octahedron() -> Mesh {
-        let p = vec![
-            Vec3::X,
-            Vec3::NEG_X,
-            Vec3::Y,
-            Vec3::NEG_Y,
-            Vec3::Z,
-            Vec3::NEG_Z,
-        ];
-        let i = vec![
-            [0, 2, 4],
-            [2, 1, 4],
-            [1, 3, 4],
-            [3, 0, 4],
-            [2, 0, 5],
-            [1, 2, 5],
-            [3, 1, 5],
-            [0, 3, 5],
-        ];
-        Mesh::new("octahedron", p, i)
-    }
-
-    #[test]
-    fn subdivision_shares_midpoints_and_keeps_the_area() {
-        let m = octahedron();
-        let area = |m: &Mesh| -> f32 {
-            m.indices
-                .iter()
-                .map(|t| {
-                    let [a, b, c] = t.map(|i| m.positions[i as usize]);
-                    0.5 * (b - a).cross(c - a).length()
-                })
-                .sum()
-        };
-        let s = m.clone().subdivided(2);
-        assert_eq!(s.triangles(), 8 * 16);
-        // A closed mesh: V − E + F = 2 with E = 3F/2.
-        assert_eq!(s.positions.len() as i64 - 3 * 128 / 2 + 128, 2);
-        assert!((area(&s) - area(&m)).abs() < 1e-4);
-        assert_eq!(s.name, "octahedron_x16");
-    }
-
-    #[test]
-    fn camera_rays_cover_every_pixel_once_in_square_blocks() {
-        let b = octahedron().bounds();
-        let (w, h) = (40, 24);
-        let rays = camera_rays(&b, w, h);
-        assert_eq!(rays.len(), (w * h) as usize);
-        let gen = Camera::auto(&b, AUTO_FOV_DEG, w as f32 / h as f32).rays(w, h);
-        let mut seen = std::collections::HashSet::new();
-        for y in 0..h {
-            for x in 0..w {
-                let r = gen.ray(x as f32 + 0.5, y as f32 + 0.5);
-                seen.insert(r.dir.to_array().map(f32::to_bits));
-            }
-        }
-        for r in &rays {
-            assert!(seen.remove(&r.dir.to_array().map(f32::to_bits)));
-        }
-        assert!(seen.is_empty());
-        // The first 16 rays are the top-left 4 × 4 block.
-        let first: Vec<(u32, u32)> = (0..16).map(morton_xy).collect();
-        assert!(first.iter().all(|&(x, y)| x < 4 && y < 4));
-    }
-
-    #[test]
-    fn random_sets_are_deterministic_and_start_where_documented() {
-        let b = octahedron().bounds();
-        let a = incoherent_rays(&b, 100, 1);
-        assert_eq!(a, incoherent_rays(&b, 100, 1));
-        for r in &a {
-            assert!(((r.origin - b.center()).length() - b.radius()).abs() < 1e-4);
-            assert!((r.dir.length() - 1.0).abs() < 1e-5);
-        }
-    }
-
-    #[test]
-    fn run_produces_a_table_and_a_chart() {
-        let mesh = octahedron().subdivided(1);
-        let config = Config {
-            kinds: RayKind::ALL.to_vec(),
-            threads: vec![1, 2],
-            reps: 1,
-            size: 32,
-            packets: true,
-        };
-        let report = run(&[mesh], &config, &mut |_| {}).unwrap();
-        let per_thread_count: usize = RayKind::ALL
-            .iter()
-            .map(|&k| Variant::for_kind(k, true).len())
-            .sum();
-        assert_eq!(report.rows.len(), 2 * per_thread_count);
-        // All variants agree on the number of hits of each ray set (up to rays through edges).
-        for r in &report.rows {
-            let first = report
-                .rows
-                .iter()
-                .find(|x| x.kind == r.kind && x.threads == r.threads)
-                .unwrap();
-            let diff = r.hits.abs_diff(first.hits) as f64;
-            assert!(
-                diff <= 0.01 * first.hits as f64,
-                "{} {:?}",
-                r.variant,
-                r.kind
-            );
-            assert!(r.hits > 0);
-        }
-        let table = report.table();
-        assert!(table.contains("| octahedron_x4 | camera 1024 | 1 | obvhs cwbvh |"));
-        assert!(table.contains("× embree"));
-        let dir = tempfile::tempdir().unwrap();
-        let png = dir.path().join("bench.png");
-        report.write_chart(&png).unwrap();
-        let img = image::open(&png).unwrap().to_rgb8();
-        assert!(img.width() >= 520 && img.height() > 300);
-    }
-
-    #[test]
-    fn rtc_input_has_the_documented_size() {
-        let m = octahedron();
-        let rays = camera_rays(&m.bounds(), 4, 4);
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("r.bin");
-        write_rtc_input(&p, &m, &rays).unwrap();
-        let b = std::fs::read(&p).unwrap();
-        assert_eq!(&b[..8], b"SPECRAYS");
-        assert_eq!(b.len(), 24 + 12 * 6 + 12 * 8 + 32 * 16);
-    }
-}

@@ -3,12 +3,12 @@
 //! Text is drawn with the DejaVu Sans font embedded in the binary (`models/fonts/`, Bitstream
 //! Vera licence), so charts need no system font library.
 
-use crate::error::{Error, Result};
+use specula::error::{Error, Result};
 use std::path::Path;
 use std::sync::Once;
 
 /// DejaVu Sans (Bitstream Vera licence; see `models/fonts/LICENSE`).
-const DEJAVU_SANS: &[u8] = include_bytes!("../models/fonts/DejaVuSans.ttf");
+const DEJAVU_SANS: &[u8] = include_bytes!("../../models/fonts/DejaVuSans.ttf");
 
 /// The font family name charts use.
 pub const FONT: &str = "sans-serif";
@@ -62,16 +62,16 @@ where
         .chunks_exact(3)
         .map(|c| {
             // Back to linear so that the film writer's sRGB encoding reproduces the bytes.
-            let lin = |b: u8| crate::film::srgb_decode(b as f32 / 255.0);
+            let lin = |b: u8| specula::film::srgb_decode(b as f32 / 255.0);
             glam::Vec3::new(lin(c[0]), lin(c[1]), lin(c[2]))
         })
         .collect();
-    crate::film::write_image(
+    specula::film::write_image(
         path,
         width,
         height,
         &pixels,
-        crate::film::PngOptions::default(),
+        specula::film::PngOptions::default(),
     )
 }
 

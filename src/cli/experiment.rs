@@ -27,14 +27,15 @@
 //! glass elephant in a constant environment converges to the background as the maximum depth
 //! grows ([`disappearance`]).
 
-use crate::accel::{Accel, Backend, Traverse};
-use crate::error::{Error, Result};
-use crate::film::{self, Welford};
-use crate::integrator::{self, RenderControl, RenderOutput, LUMINANCE};
-use crate::scene::{Mode, RenderSettings, Scene};
-use crate::stats;
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
+use specula::accel::{Accel, Backend, Traverse};
+use specula::error::{Error, Result};
+use specula::film::{self, Welford};
+use specula::integrator::{self, RenderControl, RenderOutput};
+use specula::scene::{Mode, RenderSettings, Scene};
+use specula::stats;
+pub use specula::stats::median;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
@@ -62,12 +63,6 @@ impl Strategy {
             split,
             roulette,
         }
-    }
-
-    /// Whether the strategy's estimate is unbiased: with roulette off a path ends after the
-    /// split bounces, which loses the light of longer paths.
-    pub fn unbiased(&self) -> bool {
-        self.roulette
     }
 
     /// `base` with this strategy's split and roulette.
@@ -257,7 +252,7 @@ impl Prepared {
     /// (relative to the scene file) when given, and builds `backend` over it.
     pub fn load_with(path: &Path, environment: Option<&str>, backend: Backend) -> Result<Prepared> {
         let mut source = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        let mut file = crate::scene::file::SceneFile::parse(&source, path)?;
+        let mut file = specula::scene::file::SceneFile::parse(&source, path)?;
         if let Some(env) = environment {
             file.background.environment = Some(env.into());
             source.push_str(&format!("\n# experiment: environment = {env:?}\n"));
@@ -305,7 +300,7 @@ pub fn render_with(scene: &Scene, accel: &Accel, settings: &RenderSettings) -> R
         progress: &progress,
         trace_out_of_view: false,
     };
-    crate::with_traverse!(accel, a => run_render(scene, a, settings, &control))
+    specula::with_traverse!(accel, a => run_render(scene, a, settings, &control))
 }
 
 fn run_render<T: Traverse>(
@@ -320,7 +315,7 @@ fn run_render<T: Traverse>(
 /// Luminance of linear RGB.
 #[inline]
 pub fn luminance(p: Vec3) -> f64 {
-    LUMINANCE.dot(p) as f64
+    specula::spectrum::luminance(p) as f64
 }
 
 /// The mean squared error of the luminance of `pixels` against `reference`: the mean over
@@ -368,21 +363,6 @@ impl AcrossRenders {
 /// The mean over pixels of the sample variance s² of each [`Welford`] accumulator.
 pub fn across_variance(w: &[Welford]) -> f64 {
     w.iter().map(Welford::sample_variance).sum::<f64>() / w.len().max(1) as f64
-}
-
-/// The median of `v` (NaN when empty).
-pub fn median(v: &[f64]) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    let m = s.len() / 2;
-    if s.len() % 2 == 1 {
-        s[m]
-    } else {
-        0.5 * (s[m - 1] + s[m])
-    }
 }
 
 /// Mean and standard error of the mean of `v` (SE is NaN for fewer than two values).
@@ -753,7 +733,7 @@ pub fn disappearance(
     spp: u32,
     depths: &[u32],
 ) -> Result<Disappearance> {
-    let crate::environment::Environment::Constant(bg) = prepared.scene.environment else {
+    let specula::environment::Environment::Constant(bg) = prepared.scene.environment else {
         return Err(Error::invalid(
             "the disappearance check needs a constant background",
         ));
@@ -947,12 +927,12 @@ pub fn roulette_command(config: &Config) -> Result<RouletteReport> {
     std::fs::create_dir_all(&config.out_dir).map_err(|e| Error::io(&config.out_dir, e))?;
     let report = run_roulette(config)?;
     let md = config.out_dir.join("roulette.md");
-    crate::film::write_atomic(&md, report.markdown().as_bytes())?;
+    specula::film::write_atomic(&md, report.markdown().as_bytes())?;
     write_chart(&report, &config.out_dir.join("roulette.png"))?;
     let json = config.out_dir.join("roulette.json");
     let text = serde_json::to_string_pretty(&report)
         .map_err(|e| Error::invalid(format!("{}: {e}", json.display())))?;
-    crate::film::write_atomic(&json, (text + "\n").as_bytes())?;
+    specula::film::write_atomic(&json, (text + "\n").as_bytes())?;
     Ok(report)
 }
 
@@ -1111,10 +1091,10 @@ fn tick(v: f64) -> String {
 /// Draws the chart: the efficiencies relative to roulette without splitting of both demos (log
 /// scale), and the disappearance curve.
 pub fn write_chart(report: &RouletteReport, path: &Path) -> Result<()> {
-    use crate::chart::FONT;
+    use super::chart::FONT;
     use plotters::prelude::*;
     let e = |e: &dyn std::fmt::Display| e.to_string();
-    crate::chart::write_png_chart(path, 1500, 520, |root| {
+    super::chart::write_png_chart(path, 1500, 520, |root| {
         let areas = root.split_evenly((1, 3));
         let colours = [RGBColor(31, 119, 180), RGBColor(255, 127, 14)];
         for (area, d) in areas.iter().zip(report.demos.iter().take(2)) {
@@ -1129,7 +1109,7 @@ pub fn write_chart(report: &RouletteReport, path: &Path) -> Result<()> {
             let hi = values.iter().cloned().fold(1.0, f64::max) * 2.0;
             let labels: Vec<String> = d.rows.iter().map(|r| r.strategy.label.clone()).collect();
             let mut chart = ChartBuilder::on(area)
-                .caption(&d.title, (FONT, crate::chart::TITLE))
+                .caption(&d.title, (FONT, super::chart::TITLE))
                 .margin(12)
                 .x_label_area_size(40)
                 .y_label_area_size(60)
@@ -1149,7 +1129,7 @@ pub fn write_chart(report: &RouletteReport, path: &Path) -> Result<()> {
                 })
                 .y_label_formatter(&|v| tick(*v))
                 .y_desc("efficiency relative to RR, no splitting")
-                .label_style((FONT, crate::chart::LABEL))
+                .label_style((FONT, super::chart::LABEL))
                 .draw()
                 .map_err(|x| e(&x))?;
             for (k, (name, colour)) in [("from the MSE", colours[0]), ("per-pixel", colours[1])]
@@ -1188,7 +1168,7 @@ pub fn write_chart(report: &RouletteReport, path: &Path) -> Result<()> {
                 .map_err(|x| e(&x))?;
             chart
                 .configure_series_labels()
-                .label_font((FONT, crate::chart::LABEL))
+                .label_font((FONT, super::chart::LABEL))
                 .background_style(WHITE.mix(0.8))
                 .border_style(BLACK)
                 .position(SeriesLabelPosition::UpperLeft)
@@ -1209,7 +1189,7 @@ pub fn write_chart(report: &RouletteReport, path: &Path) -> Result<()> {
         let mut chart = ChartBuilder::on(&areas[2])
             .caption(
                 "Roulette check: the glass elephant disappears",
-                (FONT, crate::chart::TITLE),
+                (FONT, super::chart::TITLE),
             )
             .margin(12)
             .x_label_area_size(40)
@@ -1222,7 +1202,7 @@ pub fn write_chart(report: &RouletteReport, path: &Path) -> Result<()> {
             .y_label_formatter(&|v| tick(*v))
             .x_desc("maximum depth")
             .y_desc("mean |L − L_background| over the elephant")
-            .label_style((FONT, crate::chart::LABEL))
+            .label_style((FONT, super::chart::LABEL))
             .draw()
             .map_err(|x| e(&x))?;
         for (k, (name, colour)) in [
@@ -1247,7 +1227,7 @@ pub fn write_chart(report: &RouletteReport, path: &Path) -> Result<()> {
         }
         chart
             .configure_series_labels()
-            .label_font((FONT, crate::chart::LABEL))
+            .label_font((FONT, super::chart::LABEL))
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK)
             .position(SeriesLabelPosition::UpperRight)

@@ -1,0 +1,697 @@
+//! The environment: radiance arriving from infinitely far away, looked up by direction.
+//!
+//! An [`Environment`] is built once (from a colour, an image in memory, or an OpenEXR /
+//! Radiance `.hdr` file), is immutable and `Sync`, and answers [`Environment::radiance`] for
+//! any direction without allocating. Lat-long maps can be importance sampled
+//! ([`Environment::sample`], [`Environment::pdf`]) for lighting diffuse surfaces.
+//!
+//! # Conventions
+//!
+//! World space is right-handed with +Y up. Directions point **from the scene towards the
+//! environment** (the direction a ray escapes in). Two image mappings:
+//!
+//! * [`Mapping::LatLong`] (equirectangular), see [`latlong`]: the top row (v = 0) is +Y, the
+//!   bottom row (v = 1) is −Y; the image centre (u = ½, v = ½) looks along −Z, u = ¾ along +X,
+//!   u = ¼ along −X, and u = 0 ≡ 1 along +Z (the seam is behind). Seen from inside the sphere
+//!   looking along −Z the image is not mirrored.
+//! * [`Mapping::Angular`] (Debevec light probe), see [`angular`]: the image centre looks along
+//!   −Z, the circle inscribed in the image is +Z, right is +X and up is +Y.
+//!
+//! Texel (x, y) covers u ∈ [x/w, (x+1)/w], v ∈ [y/h, (y+1)/h] (row 0 at the top, as stored in
+//! the file). Lookups are bilinear between texel centres; lat-long maps wrap in u and clamp in
+//! v, angular maps clamp in both.
+//!
+//! Rotation turns the map about +Y by `rotation_deg` (right-hand rule: a positive angle takes
+//! −Z towards −X, seen from above counter-clockwise); `intensity` multiplies every texel.
+//! Texel values are linear RGB; negative values are clamped to zero, non-finite ones are an
+//! error.
+
+use std::path::PathBuf;
+
+use glam::{Vec2, Vec3, Vec3A, Vec4};
+
+use crate::{Error, Result};
+
+use crate::image_io::HdrImage;
+use crate::sampling::{uniform_sphere, Distribution2D};
+use crate::spectrum::luminance;
+
+mod block;
+
+use block::{atan2, floor_small, whole_to_i32, LatLongBlock, Taps, BLOCK_SIDE_LIMIT};
+
+const PI: f32 = std::f32::consts::PI;
+const INV_4PI: f32 = 1.0 / (4.0 * PI);
+
+/// How an environment image maps to directions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Mapping {
+    /// Equirectangular latitude-longitude map (usually twice as wide as high); see [`latlong`].
+    #[default]
+    LatLong,
+    /// Debevec's angular light-probe map (square); see [`angular`].
+    Angular,
+}
+
+/// Everything needed to load an environment map from a file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnvSettings {
+    /// An OpenEXR (`.exr`) or Radiance (`.hdr`, `.pic`) image.
+    pub path: PathBuf,
+    pub mapping: Mapping,
+    /// Rotation about +Y, degrees (right-hand rule: positive takes −Z towards −X).
+    pub rotation_deg: f32,
+    /// Scalar multiplier on the radiance.
+    pub intensity: f32,
+}
+
+impl EnvSettings {
+    /// A lat-long map, unrotated, at unit intensity.
+    pub fn new(path: impl Into<PathBuf>) -> Self {
+        EnvSettings {
+            path: path.into(),
+            mapping: Mapping::LatLong,
+            rotation_deg: 0.0,
+            intensity: 1.0,
+        }
+    }
+}
+
+/// The equirectangular (latitude-longitude) mapping.
+///
+/// θ = acos(d.y) ∈ [0, π] is measured from +Y, φ = atan2(d.x, −d.z) ∈ (−π, π] from −Z towards
+/// +X, and **u = ½ + φ / 2π, v = θ / π**. So v = 0 (the top row) is +Y, the image centre
+/// (u = ½) looks along −Z, u = ¾ along +X, u = 0 ≡ 1 along +Z.
+pub mod latlong {
+    use super::PI;
+    use glam::{Vec2, Vec3};
+
+    /// Direction (any length > 0) → (u, v) ∈ [0, 1]². θ is taken as atan2(√(x² + z²), y),
+    /// which is accurate at the poles (unlike acos), both angles by the crate's polynomial `atan2`.
+    #[inline(always)]
+    pub fn dir_to_uv(d: Vec3) -> Vec2 {
+        let phi = super::atan2(d.x, -d.z);
+        let theta = super::atan2((d.x * d.x + d.z * d.z).sqrt(), d.y);
+        Vec2::new(0.5 + phi * (0.5 / PI), theta * (1.0 / PI))
+    }
+
+    /// (u, v) → unit direction: φ = 2π (u − ½), θ = π v,
+    /// d = (sin θ sin φ, cos θ, −sin θ cos φ).
+    pub fn uv_to_dir(uv: Vec2) -> Vec3 {
+        let (sin_phi, cos_phi) = (2.0 * PI * (uv.x - 0.5)).sin_cos();
+        let (sin_theta, cos_theta) = (PI * uv.y).sin_cos();
+        Vec3::new(sin_theta * sin_phi, cos_theta, -sin_theta * cos_phi)
+    }
+}
+
+/// Debevec's angular map ("light probe") mapping.
+///
+/// From Paul Debevec's light probe page (<https://www.pauldebevec.com/Probes/>): with image
+/// coordinates (a, b) ∈ [−1, 1]² centred on the image, a direction (Dx, Dy, Dz) lies at
+/// **(a, b) = (Dx·r, Dy·r), r = (1/π)·acos(−Dz) / √(Dx² + Dy²)**: the image centre looks
+/// straight forward (−Z), the distance from the centre is proportional to the angle from
+/// forward (θ = π·√(a² + b²)), and the circumference of the inscribed circle is straight back
+/// (+Z). (The page's formula is written with acos(Dz); its prose puts "forward" at −Z, which
+/// needs acos(−Dz) — we follow the prose.) +a is right (+X), +b is up (+Y), and in image
+/// coordinates **u = (1 + a)/2, v = (1 − b)/2** (rows go down).
+pub mod angular {
+    use super::PI;
+    use glam::{Vec2, Vec3};
+
+    /// Direction (any length > 0) → (u, v) ∈ [0, 1]², inside the inscribed disk.
+    #[inline]
+    pub fn dir_to_uv(d: Vec3) -> Vec2 {
+        let s = (d.x * d.x + d.y * d.y).sqrt();
+        let r = super::atan2(s, -d.z) * (1.0 / PI); // angle from −Z, in [0, 1]
+        let (a, b) = if s > 0.0 {
+            (d.x / s * r, d.y / s * r)
+        } else {
+            (r, 0.0)
+        };
+        Vec2::new(0.5 * (1.0 + a), 0.5 * (1.0 - b))
+    }
+
+    /// (u, v) → unit direction, `None` outside the inscribed disk.
+    pub fn uv_to_dir(uv: Vec2) -> Option<Vec3> {
+        let (a, b) = (2.0 * uv.x - 1.0, 1.0 - 2.0 * uv.y);
+        let r = a.hypot(b);
+        if r > 1.0 || !r.is_finite() {
+            return None;
+        }
+        if r == 0.0 {
+            return Some(Vec3::NEG_Z);
+        }
+        let (sin_theta, cos_theta) = (PI * r).sin_cos();
+        Some(Vec3::new(sin_theta * a / r, sin_theta * b / r, -cos_theta))
+    }
+}
+
+/// The environment's bilinear lookups in an image.
+impl HdrImage {
+    /// Bilinear interpolation between texel centres at (u, v); wraps in u if `wrap_u`, clamps
+    /// otherwise, and clamps in v. Expects finite (u, v) in about [0, 1]² (what the mappings
+    /// give); anything else is clamped to the image.
+    #[inline]
+    fn bilinear(&self, uv: Vec2, wrap_u: bool) -> Vec3 {
+        self.fetch(&self.taps(uv * self.size - 0.5, wrap_u)).into()
+    }
+
+    /// The taps of [`bilinear`](Self::bilinear) at texel coordinates `p = uv · size − ½`
+    /// (scale 1).
+    #[inline]
+    fn taps(&self, p: Vec2, wrap_u: bool) -> Taps {
+        let (w, h) = (self.width as i64, self.height as i64);
+        // floor(p) for p ≥ −1 without libm's floorf (baseline x86-64 has no roundss): shift by
+        // one, truncate, shift back. `as` saturates, so huge or NaN inputs stay in range.
+        let (xi, yi) = ((p.x + 1.0) as i32 as i64 - 1, (p.y + 1.0) as i32 as i64 - 1);
+        let (tx, ty) = (p.x - xi as f32, p.y - yi as f32);
+        let (x0, x1) = if wrap_u {
+            let x0 = if (0..w).contains(&xi) {
+                xi
+            } else {
+                xi.rem_euclid(w)
+            };
+            (x0, if x0 + 1 == w { 0 } else { x0 + 1 })
+        } else {
+            (xi.clamp(0, w - 1), (xi + 1).clamp(0, w - 1))
+        };
+        let (y0, y1) = (yi.clamp(0, h - 1), (yi + 1).clamp(0, h - 1));
+        // In range of i32: an image has at most `MAX_TEXELS` texels.
+        Taps {
+            x0: x0 as i32,
+            x1: x1 as i32,
+            y0: y0 as i32,
+            y1: y1 as i32,
+            tx,
+            ty,
+            scale: 1.0,
+        }
+    }
+
+    /// The bilinear blend of the four texels of `tap` ([`tap_texels`](Self::tap_texels)), times
+    /// its scale.
+    #[inline]
+    fn fetch(&self, tap: &Taps) -> Vec3A {
+        let [a, b, c, d] = self.tap_texels(tap).map(Vec4::from_array);
+        let (top, bottom) = (a.lerp(b, tap.tx), c.lerp(d, tap.tx));
+        Vec3A::from_vec4(tap.scale * top.lerp(bottom, tap.ty))
+    }
+
+    /// The four texels of `tap` — (x0, y0), (x1, y0), (x0, y1), (x1, y1). Columns and rows are
+    /// clamped to the image once more, in integers (taps computed from f32 texel coordinates
+    /// are not exact beyond 2²⁴ texels a side), and the index to the texels.
+    #[inline(always)]
+    fn tap_texels(&self, tap: &Taps) -> [[f32; 4]; 4] {
+        let (w, h) = (self.width, self.height);
+        let row = |y: i32| (y as u32 as usize).min(h - 1) * w;
+        let column = |x: i32| (x as u32 as usize).min(w - 1);
+        let (r0, r1) = (row(tap.y0), row(tap.y1));
+        let (c0, c1) = (column(tap.x0), column(tap.x1));
+        let at = |k: usize| self.texel_at(k);
+        [at(r0 + c0), at(r0 + c1), at(r1 + c0), at(r1 + c1)]
+    }
+}
+
+/// One importance sample of the environment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EnvSample {
+    /// Unit world direction towards the environment.
+    pub dir: Vec3,
+    /// [`Environment::radiance`] in `dir`.
+    pub radiance: Vec3,
+    /// Solid-angle density of `dir`, equal to [`Environment::pdf`]`(dir)`; positive and finite.
+    pub pdf: f32,
+}
+
+/// Radiance from infinitely far away. Built once; cheap, allocation-free lookups.
+#[derive(Debug, Clone)]
+pub enum Environment {
+    /// The same linear-RGB radiance in every direction (a background colour; black = none).
+    Constant(Vec3),
+    /// An image mapped onto the sphere of directions.
+    Map(EnvMap),
+}
+
+impl Default for Environment {
+    fn default() -> Self {
+        Environment::Constant(Vec3::ZERO)
+    }
+}
+
+/// Directions per block of [`Environment::radiance_many`].
+pub const LOOKUP_BLOCK: usize = 64;
+
+/// An image environment: the image, its mapping and orientation, and its sampling tables.
+#[derive(Debug, Clone)]
+pub struct EnvMap {
+    image: HdrImage,
+    mapping: Mapping,
+    rotation_deg: f32,
+    intensity: f32,
+    /// (sin, cos) of the rotation.
+    rotation: (f32, f32),
+    sampler: Sampler,
+    /// The vector instructions [`Environment::radiance_many`] runs on (detected once).
+    simd: pulp::Arch,
+}
+
+/// Importance sampling tables, in the map's own (unrotated) frame: a piecewise-constant
+/// density over the lat-long parametrisation, mixed with a uniform-sphere density with weight
+/// `uniform_fraction`.
+#[derive(Debug, Clone)]
+struct Sampler {
+    distribution: Option<Distribution2D>,
+    uniform_fraction: f32,
+}
+
+/// Fraction of samples drawn uniformly for angular maps, whose sampling grid is built by point
+/// lookups and could otherwise miss a feature smaller than a grid cell (biasing the estimate).
+const ANGULAR_UNIFORM_FRACTION: f32 = 0.1;
+
+impl Environment {
+    /// A constant background.
+    pub fn constant(radiance: Vec3) -> Self {
+        Environment::Constant(radiance)
+    }
+
+    /// Loads the image named by `settings` and builds the environment.
+    pub fn load(settings: &EnvSettings) -> Result<Self> {
+        let image = HdrImage::load(&settings.path)?;
+        Self::from_image(
+            image,
+            settings.mapping,
+            settings.rotation_deg,
+            settings.intensity,
+        )
+        .map_err(|e| match e {
+            Error::Invalid(msg) => Error::invalid(format!("{}: {msg}", settings.path.display())),
+            other => other,
+        })
+    }
+
+    /// Builds an environment from an image in memory. `intensity` must be finite and ≥ 0 and
+    /// `rotation_deg` finite.
+    pub fn from_image(
+        image: HdrImage,
+        mapping: Mapping,
+        rotation_deg: f32,
+        intensity: f32,
+    ) -> Result<Self> {
+        if !(intensity.is_finite() && intensity >= 0.0) {
+            return Err(Error::invalid(format!(
+                "environment intensity must be a finite number >= 0, got {intensity}"
+            )));
+        }
+        if !rotation_deg.is_finite() {
+            return Err(Error::invalid(format!(
+                "environment rotation must be finite, got {rotation_deg}"
+            )));
+        }
+        let sampler = Sampler::new(&image, mapping);
+        Ok(Environment::Map(EnvMap {
+            image,
+            mapping,
+            rotation_deg,
+            intensity,
+            rotation: rotation_deg.to_radians().sin_cos(),
+            sampler,
+            simd: pulp::Arch::new(),
+        }))
+    }
+
+    /// Linear-RGB radiance arriving from direction `dir` (pointing away from the scene; any
+    /// length > 0). A zero or non-finite direction gives black.
+    pub fn radiance(&self, dir: Vec3) -> Vec3 {
+        match self {
+            Environment::Constant(c) => *c,
+            Environment::Map(map) => {
+                if !dir.is_finite() || dir == Vec3::ZERO {
+                    return Vec3::ZERO;
+                }
+                map.radiance_local(map.world_to_local(dir))
+            }
+        }
+    }
+
+    /// [`radiance`](Self::radiance) of every direction of `dirs` into `out` (of the same
+    /// length). Lat-long maps (below 2²² texels a side) work in blocks of [`LOOKUP_BLOCK`]:
+    /// the bilinear taps of the whole block (rotation, validity, (u, v), texel columns and rows
+    /// with their wrapping and clamping, weights), then its bilinear blends (the texels
+    /// gathered: independent loads, so that the processor overlaps their cache misses — the
+    /// texels of a large map are rarely in cache for scattered directions) are computed as
+    /// loops run as wide as the CPU's vectors go, chosen at run time (AVX-512, AVX2 or the
+    /// baseline's SSE2; the same bits on each). The result equals `radiance` up to f32
+    /// rounding.
+    pub fn radiance_many(&self, dirs: &[Vec3], out: &mut [Vec3]) {
+        assert_eq!(dirs.len(), out.len(), "one output per direction");
+        let map = match self {
+            Environment::Constant(c) => return out.fill(*c),
+            Environment::Map(map)
+                if map.mapping == Mapping::LatLong
+                    && map.image.size.max_element() < BLOCK_SIDE_LIMIT =>
+            {
+                map
+            }
+            Environment::Map(_) => {
+                for (d, o) in dirs.iter().zip(out.iter_mut()) {
+                    *o = self.radiance(*d);
+                }
+                return;
+            }
+        };
+        for (dirs, out) in dirs.chunks(LOOKUP_BLOCK).zip(out.chunks_mut(LOOKUP_BLOCK)) {
+            map.simd.dispatch(LatLongBlock { map, dirs, out });
+        }
+    }
+
+    /// Draws a direction with density roughly proportional to the radiance from two uniform
+    /// numbers in [0, 1). Lat-long maps: a texel is chosen with probability proportional to
+    /// its (filtered) luminance times its solid angle, then a direction uniformly within the
+    /// texel's solid angle (see [`pdf`](Self::pdf)); angular maps: the same on a lat-long grid
+    /// of lookups, mixed with 10 % uniform sampling; constant environments: uniformly.
+    pub fn sample(&self, u1: f32, u2: f32) -> EnvSample {
+        match self {
+            Environment::Constant(c) => EnvSample {
+                dir: uniform_sphere(u1, u2),
+                radiance: *c,
+                pdf: INV_4PI,
+            },
+            Environment::Map(map) => map.sample(u1, u2),
+        }
+    }
+
+    /// Solid-angle density with which [`sample`](Self::sample) draws `dir`. For a lat-long
+    /// texel (i, j) of a `w × h` map chosen with probability P_ij, pdf = P_ij / Ω_ij with
+    /// Ω_ij = (2π / w)(cos θ_j − cos θ_{j+1}): piecewise constant in solid angle, the sin θ
+    /// Jacobian integrated exactly over each row (so the density stays bounded at the poles).
+    pub fn pdf(&self, dir: Vec3) -> f32 {
+        match self {
+            Environment::Constant(_) => INV_4PI,
+            Environment::Map(map) => map.sampler.pdf(map.world_to_local(dir)),
+        }
+    }
+
+    /// Mean radiance over the sphere of directions, (1/4π) ∫ L(ω) dω, by the midpoint rule on an
+    /// equal-area grid at least as fine as the image. For tests and diagnostics (not cheap).
+    pub fn mean_radiance(&self) -> Vec3 {
+        match self {
+            Environment::Constant(c) => *c,
+            Environment::Map(map) => {
+                let rows = (2 * map.image.height).clamp(64, 2048);
+                mean_over_sphere(rows, |d| map.radiance_local(d))
+            }
+        }
+    }
+}
+
+impl EnvMap {
+    pub fn image(&self) -> &HdrImage {
+        &self.image
+    }
+
+    pub fn mapping(&self) -> Mapping {
+        self.mapping
+    }
+
+    pub fn rotation_deg(&self) -> f32 {
+        self.rotation_deg
+    }
+
+    pub fn intensity(&self) -> f32 {
+        self.intensity
+    }
+
+    /// The bilinear taps of the lat-long lookup of a world direction: the map's rotation,
+    /// [`latlong::dir_to_uv`], texel coordinates p = uv · size − ½, then the four texels around
+    /// p, wrapped in u and clamped in v (whole numbers in [0, size), made integers by
+    /// [`whole_to_i32`]; the image is below [`BLOCK_SIDE_LIMIT`] texels a side), and the
+    /// weights. A zero or non-finite direction gets scale 0 (black) and the taps of the image
+    /// centre.
+    /// Branch-free, so that [`LatLongBlock`]'s loops over a block of lookups vectorise.
+    #[inline(always)]
+    fn latlong_tap(&self, d: Vec3) -> Taps {
+        let (x, y, z) = (d.x, d.y, d.z);
+        let finite = x.is_finite() & y.is_finite() & z.is_finite();
+        let null = (x == 0.0) & (y == 0.0) & (z == 0.0);
+        let valid = finite & !null;
+        let (lx, lz) = self.rotate_to_local(x, z);
+        let uv = latlong::dir_to_uv(Vec3::new(lx, y, lz));
+        let (u, v) = if valid { (uv.x, uv.y) } else { (0.5, 0.5) };
+        let (w, h) = (self.image.size.x, self.image.size.y);
+        let (px, py) = (u * w - 0.5, v * h - 0.5);
+        let (fx, fy) = (floor_small(px), floor_small(py));
+        let (tx, ty) = (px - fx, py - fy);
+        // p ∈ [−½, size − ½]: the column left of p is −1 (wrapping to w − 1) up to w − 1.
+        let x0 = if fx < 0.0 { fx + w } else { fx };
+        let x1 = x0 + 1.0;
+        let x1 = if x1 >= w { x1 - w } else { x1 };
+        let top = h - 1.0;
+        // max(·, 0) then min(·, top), as selects (no NaN here: p is finite).
+        let rows = |v: f32| {
+            let v = if v > 0.0 { v } else { 0.0 };
+            if v < top {
+                v
+            } else {
+                top
+            }
+        };
+        let (y0, y1) = (rows(fy), rows(fy + 1.0));
+        Taps {
+            x0: whole_to_i32(x0),
+            x1: whole_to_i32(x1),
+            y0: whole_to_i32(y0),
+            y1: whole_to_i32(y1),
+            tx,
+            ty,
+            scale: if valid { self.intensity } else { 0.0 },
+        }
+    }
+
+    /// World → map frame: rotate by −rotation about +Y.
+    fn world_to_local(&self, d: Vec3) -> Vec3 {
+        let (x, z) = self.rotate_to_local(d.x, d.z);
+        Vec3::new(x, d.y, z)
+    }
+
+    /// [`world_to_local`](Self::world_to_local)'s rotation of the (x, z) coordinates, of one
+    /// direction (`f32`) or of four in lanes (`Vec4`).
+    #[inline]
+    fn rotate_to_local<T>(&self, x: T, z: T) -> (T, T)
+    where
+        T: Copy
+            + std::ops::Mul<f32, Output = T>
+            + std::ops::Add<Output = T>
+            + std::ops::Sub<Output = T>,
+    {
+        let (s, c) = self.rotation;
+        (x * c - z * s, x * s + z * c)
+    }
+
+    /// Map frame → world: rotate by +rotation about +Y.
+    fn local_to_world(&self, d: Vec3) -> Vec3 {
+        let (s, c) = self.rotation;
+        Vec3::new(c * d.x + s * d.z, d.y, -s * d.x + c * d.z)
+    }
+
+    /// Radiance for a direction in the map's frame.
+    fn radiance_local(&self, d: Vec3) -> Vec3 {
+        self.intensity * lookup(&self.image, self.mapping, d)
+    }
+
+    fn sample(&self, u1: f32, u2: f32) -> EnvSample {
+        let local = self.sampler.sample(u1, u2);
+        EnvSample {
+            dir: self.local_to_world(local),
+            radiance: self.radiance_local(local),
+            pdf: self.sampler.pdf(local),
+        }
+    }
+}
+
+/// The filtered image value in direction `d` (map frame), before intensity.
+fn lookup(image: &HdrImage, mapping: Mapping, d: Vec3) -> Vec3 {
+    match mapping {
+        Mapping::LatLong => image.bilinear(latlong::dir_to_uv(d), true),
+        Mapping::Angular => image.bilinear(angular::dir_to_uv(d), false),
+    }
+}
+
+/// (1/4π) ∫ f dω by the midpoint rule on `rows` bands of equal cos θ and 2·`rows` equal φ
+/// sectors (all cells have the same solid angle).
+fn mean_over_sphere(rows: usize, f: impl Fn(Vec3) -> Vec3) -> Vec3 {
+    let cols = 2 * rows;
+    let mut sum = glam::DVec3::ZERO;
+    for j in 0..rows {
+        let z = 1.0 - 2.0 * (j as f32 + 0.5) / rows as f32;
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        for i in 0..cols {
+            let (s, c) = (2.0 * PI * (i as f32 + 0.5) / cols as f32).sin_cos();
+            sum += f(Vec3::new(r * c, z, r * s)).as_dvec3();
+        }
+    }
+    (sum / (rows * cols) as f64).as_vec3()
+}
+
+/// The lat-long row of `rows` containing v ∈ [0, 1].
+fn row_of(v: f32, rows: usize) -> usize {
+    ((v * rows as f32) as usize).min(rows - 1)
+}
+
+/// The direction for a point (u, v) of the sampling grid, keeping u but moving v within its
+/// row so that, for v uniform in the row, the direction is uniform in solid angle over the
+/// cell: cos θ is interpolated linearly between the row's bounds.
+/// (In f64: near the poles f32 cannot resolve cos θ finely enough.)
+fn equal_area_in_cell(uv: Vec2, rows: usize) -> Vec3 {
+    let y = uv.y as f64 * rows as f64;
+    let j = (y as usize).min(rows - 1);
+    let top = (std::f64::consts::PI * j as f64 / rows as f64).cos();
+    let cos_theta = top - (y - j as f64).clamp(0.0, 1.0) * band_height(j, rows);
+    let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt() as f32;
+    let (sin_phi, cos_phi) = (2.0 * PI * (uv.x - 0.5)).sin_cos();
+    Vec3::new(sin_theta * sin_phi, cos_theta as f32, -sin_theta * cos_phi)
+}
+
+/// cos θ_top − cos θ_bottom of lat-long row `j` of `rows` (its solid angle over 2π), as
+/// 2 sin(θ_mid) sin(Δθ / 2) to stay accurate near the poles.
+fn band_height(j: usize, rows: usize) -> f64 {
+    let dtheta = std::f64::consts::PI / rows as f64;
+    let mid = (j as f64 + 0.5) * dtheta;
+    2.0 * mid.sin() * (0.5 * dtheta).sin()
+}
+
+impl Sampler {
+    fn new(image: &HdrImage, mapping: Mapping) -> Self {
+        let (weights, width, height, uniform_fraction) = match mapping {
+            Mapping::LatLong => {
+                let (w, h) = (image.width, image.height);
+                (latlong_weights(image), w, h, 0.0)
+            }
+            Mapping::Angular => {
+                let rows = (image.height / 2).clamp(16, 1024);
+                (
+                    angular_weights(image, 2 * rows, rows),
+                    2 * rows,
+                    rows,
+                    ANGULAR_UNIFORM_FRACTION,
+                )
+            }
+        };
+        let total: f64 = weights.iter().map(|&w| w as f64).sum();
+        if total > 0.0 && total.is_finite() {
+            Sampler {
+                distribution: Some(Distribution2D::new(&weights, width, height)),
+                uniform_fraction,
+            }
+        } else {
+            Sampler {
+                distribution: None,
+                uniform_fraction: 1.0,
+            }
+        }
+    }
+
+    /// A direction in the map frame.
+    fn sample(&self, u1: f32, u2: f32) -> Vec3 {
+        match &self.distribution {
+            Some(dist) if u1 >= self.uniform_fraction => {
+                let u1 = (u1 - self.uniform_fraction) / (1.0 - self.uniform_fraction);
+                equal_area_in_cell(dist.sample(u1, u2), dist.height())
+            }
+            _ => {
+                let u1 = if self.uniform_fraction > 0.0 {
+                    (u1 / self.uniform_fraction).min(1.0)
+                } else {
+                    u1
+                };
+                uniform_sphere(u1, u2)
+            }
+        }
+    }
+
+    /// Solid-angle density of a direction in the map frame, mixed with the uniform 1/4π: a
+    /// cell (i, j) of a `w × h` grid is drawn with probability P = p(u, v) / (w h) and then a
+    /// direction uniformly in its solid angle Ω = (2π / w)(cos θ_top − cos θ_bottom), so
+    /// **pdf(ω) = P / Ω = p(u, v) / (2π h (cos θ_top − cos θ_bottom))** — the sin θ Jacobian
+    /// integrated exactly over each row, which keeps the density bounded at the poles.
+    fn pdf(&self, d: Vec3) -> f32 {
+        let uniform = self.uniform_fraction * INV_4PI;
+        let Some(dist) = &self.distribution else {
+            return uniform;
+        };
+        if !d.is_finite() || d == Vec3::ZERO {
+            return 0.0;
+        }
+        let uv = latlong::dir_to_uv(d);
+        let rows = dist.height();
+        let band = band_height(row_of(uv.y, rows), rows);
+        let cell_density =
+            (dist.pdf(uv) as f64 / (2.0 * std::f64::consts::PI * rows as f64 * band)) as f32;
+        uniform + (1.0 - self.uniform_fraction) * cell_density
+    }
+}
+
+/// Per-texel sampling weights of a lat-long map: the luminance of the bilinear reconstruction
+/// averaged over each texel (a separable [1/8, 3/4, 1/8] filter, wrapping in u and clamping in
+/// v — exactly the box average of the bilinear lookup, so any texel whose neighbourhood is lit
+/// has a positive weight), times the texel's solid angle ∝ (cos θ_top − cos θ_bottom).
+fn latlong_weights(image: &HdrImage) -> Vec<f32> {
+    let (w, h) = (image.width, image.height);
+    let tent = |a: f32, b: f32, c: f32| 0.125 * a + 0.75 * b + 0.125 * c;
+    // The filter in two passes, in the order of the 3×3 sum's terms: across each row
+    // (wrapping), then down the columns of the row sums (clamping).
+    let mut across = vec![0.0f32; w * h];
+    let mut lum = vec![0.0f32; w];
+    for (texels, out) in image.texels.chunks_exact(w).zip(across.chunks_exact_mut(w)) {
+        for (l, t) in lum.iter_mut().zip(texels) {
+            *l = luminance(Vec4::from_array(*t).truncate());
+        }
+        for (x, o) in out.iter_mut().enumerate() {
+            let left = lum[if x == 0 { w - 1 } else { x - 1 }];
+            let right = lum[if x + 1 == w { 0 } else { x + 1 }];
+            *o = tent(left, lum[x], right);
+        }
+    }
+    let row = |y: usize| &across[y * w..(y + 1) * w];
+    let mut weights = Vec::with_capacity(w * h);
+    for y in 0..h {
+        let band = band_height(y, h) as f32;
+        let (above, this, below) = (row(y.saturating_sub(1)), row(y), row((y + 1).min(h - 1)));
+        weights.extend(
+            above
+                .iter()
+                .zip(this)
+                .zip(below)
+                .map(|((&a, &b), &c)| tent(a, b, c) * band),
+        );
+    }
+    weights
+}
+
+/// Sampling weights on a `cols × rows` lat-long grid for an angular map: the largest luminance
+/// among 3×3 lookups in each cell times the cell's solid angle. (Features smaller than a cell
+/// may be missed; the sampler mixes in uniform sampling so the estimate stays unbiased.)
+fn angular_weights(image: &HdrImage, cols: usize, rows: usize) -> Vec<f32> {
+    let mut weights = Vec::with_capacity(cols * rows);
+    for j in 0..rows {
+        let band = band_height(j, rows) as f32;
+        for i in 0..cols {
+            let mut peak = 0.0f32;
+            for (a, b) in (0..3).flat_map(|a| (0..3).map(move |b| (a, b))) {
+                let uv = Vec2::new(
+                    (i as f32 + 0.5 * a as f32) / cols as f32,
+                    (j as f32 + 0.5 * b as f32) / rows as f32,
+                );
+                peak = peak.max(luminance(lookup(
+                    image,
+                    Mapping::Angular,
+                    latlong::uv_to_dir(uv),
+                )));
+            }
+            weights.push(peak * band);
+        }
+    }
+    weights
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,201 @@
+//! Images read from files: OpenEXR and Radiance HDR decoding into a linear-RGB float image
+//! ([`HdrImage`]), the texture type of environment maps. Every failure is an error naming the file.
+
+use std::fmt;
+use std::fs::File;
+use std::io::BufReader;
+use std::path::Path;
+
+use glam::{Vec2, Vec3, Vec4};
+
+use crate::{Error, Result};
+
+/// A linear-RGB image held in memory, row 0 at the top. Every texel is finite and ≥ 0.
+///
+/// Texels are stored as four floats (R, G, B, 0: 16 bytes) so that a texel is one SIMD load
+/// for the bilinear lerps, and one channel one gathered float for the block lookups.
+#[derive(Clone, PartialEq)]
+pub struct HdrImage {
+    pub(crate) width: usize,
+    pub(crate) height: usize,
+    /// `width` and `height` as f32, for the lookups.
+    pub(crate) size: Vec2,
+    pub(crate) texels: Vec<[f32; 4]>,
+}
+
+impl fmt::Debug for HdrImage {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "HdrImage({}x{})", self.width, self.height)
+    }
+}
+
+/// Largest image accepted (2²⁸ texels, 4 GiB as the lookups store them), so that a corrupt
+/// header cannot ask for an absurd allocation, and so that a texel's index fits an `i32`
+/// (the environment's block lookups computes them in 32-bit lanes).
+pub(crate) const MAX_TEXELS: usize = 1 << 28;
+
+impl HdrImage {
+    /// An image from row-major texels (row 0 at the top). Errors if the size does not match,
+    /// is empty, or a texel is not finite; negative components are clamped to zero.
+    pub fn new(width: usize, height: usize, texels: Vec<Vec3>) -> Result<Self> {
+        let image = Self::checked(width, height, texels).map_err(Error::invalid)?;
+        Ok(image)
+    }
+
+    /// An image whose texel (x, y) is `f(x, y)`.
+    pub fn from_fn(
+        width: usize,
+        height: usize,
+        mut f: impl FnMut(usize, usize) -> Vec3,
+    ) -> Result<Self> {
+        let texels = (0..height)
+            .flat_map(|y| (0..width).map(move |x| (x, y)))
+            .map(|(x, y)| f(x, y))
+            .collect();
+        Self::new(width, height, texels)
+    }
+
+    /// Reads an OpenEXR (`.exr`: the first layer with R, G, B channels; f16, f32 or u32
+    /// samples; alpha ignored) or Radiance (`.hdr`, `.pic`) image. Every failure is an error
+    /// naming the file: missing or unreadable, unknown extension, corrupt or truncated content,
+    /// a non-finite texel.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let format = ImageFileFormat::from_path(path)?;
+        let file = File::open(path).map_err(|e| Error::io(path, e))?;
+        let reader = BufReader::new(file);
+        let decoded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match format {
+            ImageFileFormat::Exr => decode_exr(reader),
+            ImageFileFormat::Hdr => decode_hdr(reader),
+        }));
+        let (width, height, texels) = match decoded {
+            Ok(result) => result.map_err(|msg| Error::parse(path, None, msg))?,
+            Err(_) => {
+                return Err(Error::parse(
+                    path,
+                    None,
+                    "the image decoder failed on this file",
+                ))
+            }
+        };
+        Self::checked(width, height, texels).map_err(|msg| Error::parse(path, None, msg))
+    }
+
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// Texel (x, y), row 0 at the top; `None` outside the image.
+    pub fn texel(&self, x: usize, y: usize) -> Option<Vec3> {
+        (x < self.width && y < self.height)
+            .then(|| Vec4::from_array(self.texels[y * self.width + x]).truncate())
+    }
+
+    fn checked(width: usize, height: usize, texels: Vec<Vec3>) -> Result<Self, String> {
+        if width == 0 || height == 0 {
+            return Err(format!("image has no texels ({width}x{height})"));
+        }
+        let count = width.checked_mul(height).filter(|&n| n <= MAX_TEXELS);
+        let Some(count) = count else {
+            return Err(format!(
+                "{width}x{height} image is larger than the {MAX_TEXELS} texels accepted"
+            ));
+        };
+        if count != texels.len() {
+            return Err(format!(
+                "{width}x{height} image needs {count} texels, got {}",
+                texels.len()
+            ));
+        }
+        if let Some(i) = texels.iter().position(|t| !t.is_finite()) {
+            let (x, y) = (i % width, i / width);
+            return Err(format!("texel ({x}, {y}) is not finite: {}", texels[i]));
+        }
+        Ok(HdrImage {
+            width,
+            height,
+            size: Vec2::new(width as f32, height as f32),
+            texels: texels
+                .into_iter()
+                .map(|t| t.max(Vec3::ZERO).extend(0.0).to_array())
+                .collect(),
+        })
+    }
+
+    /// Texel `k` of the row-major texels, the index clamped to the last one: a guard, which
+    /// also spares the loops of lookups their bounds checks.
+    #[inline(always)]
+    pub(crate) fn texel_at(&self, k: usize) -> [f32; 4] {
+        self.texels[k.min(self.texels.len().saturating_sub(1))]
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+enum ImageFileFormat {
+    Exr,
+    Hdr,
+}
+
+impl ImageFileFormat {
+    fn from_path(path: &Path) -> Result<Self> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        match ext.as_deref() {
+            Some("exr") => Ok(ImageFileFormat::Exr),
+            Some("hdr") | Some("pic") => Ok(ImageFileFormat::Hdr),
+            other => Err(Error::invalid(format!(
+                "{}: unknown environment map format {}; expected .exr or .hdr",
+                path.display(),
+                other.map_or("(no extension)".to_string(), |e| format!("'.{e}'")),
+            ))),
+        }
+    }
+}
+
+type Decoded = (usize, usize, Vec<Vec3>);
+
+fn decode_exr(reader: BufReader<File>) -> Result<Decoded, String> {
+    use exr::prelude::{read, ReadChannels, ReadLayers};
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .rgba_channels(
+            |size, _channels| {
+                let (w, h) = (size.width(), size.height());
+                let n = w.checked_mul(h).filter(|&n| n <= MAX_TEXELS).unwrap_or(0);
+                (w, h, vec![Vec3::ZERO; n])
+            },
+            |(w, _, texels): &mut (usize, usize, Vec<Vec3>),
+             pos,
+             (r, g, b, _a): (f32, f32, f32, f32)| {
+                if let Some(t) = texels.get_mut(pos.y() * *w + pos.x()) {
+                    *t = Vec3::new(r, g, b);
+                }
+            },
+        )
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(reader)
+        .map_err(|e| format!("cannot read OpenEXR image: {e}"))?;
+    let (w, h, texels) = image.layer_data.channel_data.pixels;
+    if texels.len() != w * h {
+        return Err(format!("OpenEXR image too large ({w}x{h})"));
+    }
+    Ok((w, h, texels))
+}
+
+fn decode_hdr(reader: BufReader<File>) -> Result<Decoded, String> {
+    let decoded = image::ImageReader::with_format(reader, image::ImageFormat::Hdr)
+        .decode()
+        .map_err(|e| format!("cannot read Radiance HDR image: {e}"))?;
+    let rgb = decoded.into_rgb32f();
+    let (w, h) = (rgb.width() as usize, rgb.height() as usize);
+    let texels = rgb.pixels().map(|p| Vec3::new(p[0], p[1], p[2])).collect();
+    Ok((w, h, texels))
+}

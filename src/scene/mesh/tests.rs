@@ -1,0 +1,246 @@
+use super::*;
+
+/// Writes `text` to `name` in the test's temporary folder (removed when it is dropped).
+fn tmp(folder: &tempfile::TempDir, name: &str, text: &str) -> std::path::PathBuf {
+    let p = folder.path().join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn off_quad_is_fan_triangulated() {
+    let folder = tempfile::tempdir().unwrap();
+    let p = tmp(
+        &folder,
+        "q.off",
+        "OFF\n# a quad\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n",
+    );
+    let m = load_off(&p).unwrap();
+    assert_eq!(m.indices, vec![[0, 1, 2], [0, 2, 3]]);
+    let n = smooth_normals(&m.positions, &m.indices);
+    assert!(n.iter().all(|v| (*v - Vec3::Z).length() < 1e-6));
+}
+
+#[test]
+fn off_errors_name_the_line() {
+    let folder = tempfile::tempdir().unwrap();
+    let p = tmp(
+        &folder,
+        "bad.off",
+        "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n",
+    );
+    let e = load_off(&p).unwrap_err().to_string();
+    assert!(
+        e.ends_with("bad.off:6: vertex index 7 is out of range 0..3"),
+        "{e}"
+    );
+    let p = tmp(
+        &folder,
+        "nan.off",
+        "OFF\n3 1 0\n0 0 0\nnan 0 0\n0 1 0\n3 0 1 2\n",
+    );
+    assert!(load_off(&p).unwrap_err().to_string().contains("nan.off:4:"));
+}
+
+#[test]
+fn obj_with_mtl_keeps_fields() {
+    let folder = tempfile::tempdir().unwrap();
+    tmp(
+        &folder,
+        "m.mtl",
+        "newmtl gold\nillum 11\nKd 0.1 0.2 0.3\nNi 1.5\nd 1\nKe 0 0 0\n",
+    );
+    let p = tmp(
+        &folder,
+        "m.obj",
+        "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nusemtl gold\nf 1 2 3 4\n",
+    );
+    let m = load_obj(&p).unwrap();
+    assert_eq!(m.indices.len(), 2);
+    assert_eq!(m.materials[0].name, "gold");
+    assert_eq!(m.materials[0].illum, Some(11));
+    assert_eq!(m.materials[0].kd, Some([0.1, 0.2, 0.3]));
+    assert_eq!(m.materials[0].ni, Some(1.5));
+    assert_eq!(m.triangle_materials, vec![Some(0), Some(0)]);
+}
+
+#[test]
+fn obj_bad_face_names_line() {
+    let folder = tempfile::tempdir().unwrap();
+    let p = tmp(&folder, "f.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n");
+    let e = load_obj(&p).unwrap_err().to_string();
+    assert!(e.contains("f.obj:4:"), "{e}");
+}
+
+#[test]
+fn obj_faces_tobj_would_accept_are_errors() {
+    let folder = tempfile::tempdir().unwrap();
+    for (name, text, expect) in [
+        (
+            "two.obj",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n",
+            "two.obj:4: invalid OBJ: a face needs at least 3 vertices, found 2",
+        ),
+        (
+            "vt.obj",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/5 2/5 3/5\n",
+            "vt.obj:4: invalid OBJ: face vertex '1/5'",
+        ),
+        (
+            "vn.obj",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1//1 2//1 3//1\n",
+            "vn.obj:4: invalid OBJ: face vertex '1//1'",
+        ),
+        (
+            "min.obj",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 -9223372036854775808\n",
+            "min.obj:4:",
+        ),
+    ] {
+        let e = load_obj(&tmp(&folder, name, text)).unwrap_err().to_string();
+        assert!(e.contains(expect), "{e}");
+    }
+}
+
+#[test]
+fn non_finite_vertex_is_reported_at_its_line() {
+    let folder = tempfile::tempdir().unwrap();
+    // Vertex 1 is unused, so tobj's single-index numbering differs from the file's.
+    let p = tmp(
+        &folder,
+        "nanline.obj",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv nan 0 0\nf 2 3 4\n",
+    );
+    let e = load_obj(&p).unwrap_err().to_string();
+    assert!(e.ends_with("nanline.obj:4: vertex 4 is not finite"), "{e}");
+    let p = tmp(
+        &folder,
+        "infn.obj",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1e39\nf 1//1 2//1 3//1\n",
+    );
+    let e = load_obj(&p).unwrap_err().to_string();
+    assert!(e.ends_with("infn.obj:4: normal 1 is not finite"), "{e}");
+}
+
+#[test]
+fn mtl_colour_with_two_numbers_is_an_error_not_a_panic() {
+    let folder = tempfile::tempdir().unwrap();
+    tmp(&folder, "two.mtl", "newmtl a\nKd 1 1\n");
+    let p = tmp(
+        &folder,
+        "two_mtl.obj",
+        "mtllib two.mtl\nusemtl a\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+    );
+    let e = load_obj(&p).unwrap_err().to_string();
+    assert!(
+        e.ends_with("two.mtl:2: invalid MTL: `Kd` needs 3 numbers, found '1 1'"),
+        "{e}"
+    );
+}
+
+#[test]
+fn off_face_with_huge_vertex_count_does_not_allocate_it() {
+    let folder = tempfile::tempdir().unwrap();
+    let p = tmp(
+        &folder,
+        "hugeface.off",
+        "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n1000000000000 0 1 2\n",
+    );
+    let e = load_off(&p).unwrap_err().to_string();
+    assert!(
+        e.ends_with("hugeface.off:6: face needs 1000000000000 vertex indices"),
+        "{e}"
+    );
+}
+
+#[cfg(unix)]
+#[test]
+fn a_device_is_not_read() {
+    let folder = tempfile::tempdir().unwrap();
+    let link = folder.path().join("zero.obj");
+    std::os::unix::fs::symlink("/dev/zero", &link).unwrap();
+    let e = load_mesh(&link).unwrap_err().to_string();
+    assert!(
+        e.ends_with("zero.obj: not a regular file, not a mesh file"),
+        "{e}"
+    );
+    let dir = link.with_file_name("folder.obj");
+    std::fs::create_dir_all(&dir).unwrap();
+    let e = load_mesh(&dir).unwrap_err().to_string();
+    assert!(e.ends_with("folder.obj: a folder, not a mesh file"), "{e}");
+}
+
+/// Each corner's angle from the two edges leaving it, each normalised on its own.
+fn smooth_normals_per_corner(positions: &[Vec3], indices: &[[u32; 3]]) -> Vec<Vec3> {
+    let mut acc = vec![Vec3::ZERO; positions.len()];
+    for t in indices {
+        let p = t.map(|i| positions[i as usize]);
+        let n = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
+        if n == Vec3::ZERO {
+            continue;
+        }
+        for k in 0..3 {
+            let a = (p[(k + 1) % 3] - p[k]).normalize_or_zero();
+            let b = (p[(k + 2) % 3] - p[k]).normalize_or_zero();
+            acc[t[k] as usize] += a.dot(b).clamp(-1.0, 1.0).acos() * n;
+        }
+    }
+    acc.into_iter().map(|n| n.normalize_or_zero()).collect()
+}
+
+#[test]
+fn smooth_normals_are_the_corner_angle_weighted_sum() {
+    // A bumpy grid with a degenerate triangle and a sliver, and an unused vertex.
+    let (nx, ny) = (9u32, 7u32);
+    let mut positions: Vec<Vec3> = (0..ny)
+        .flat_map(|y| {
+            (0..nx).map(move |x| {
+                let (fx, fy) = (x as f32 * 0.37, y as f32 * 0.53);
+                Vec3::new(fx, fy, (fx * 1.7).sin() * (fy * 0.9).cos())
+            })
+        })
+        .collect();
+    let mut indices = Vec::new();
+    for y in 0..ny - 1 {
+        for x in 0..nx - 1 {
+            let i = y * nx + x;
+            indices.push([i, i + 1, i + nx + 1]);
+            indices.push([i, i + nx + 1, i + nx]);
+        }
+    }
+    indices.push([0, 0, 1]);
+    positions.push(positions[3] + Vec3::new(1e-6, 0.0, 0.0));
+    indices.push([3, 4, positions.len() as u32 - 1]);
+    positions.push(Vec3::splat(5.0));
+    let fast = smooth_normals(&positions, &indices);
+    let reference = smooth_normals_per_corner(&positions, &indices);
+    let bits = |v: &[Vec3]| {
+        v.iter()
+            .flat_map(|n| n.to_array().map(f32::to_bits))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(bits(&fast), bits(&reference));
+    // An interior vertex of the bumps: its normal is a unit vector facing +z.
+    let n = fast[(2 * nx + 3) as usize];
+    assert!((n.length() - 1.0).abs() < 1e-6 && n.z > 0.5, "{n}");
+    assert_eq!(*fast.last().unwrap(), Vec3::ZERO);
+}
+
+#[test]
+fn negative_scale_flips_winding() {
+    let mut m = LoadedMesh {
+        positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y],
+        indices: vec![[0, 1, 2]],
+        ..Default::default()
+    };
+    transform_mesh(
+        &mut m,
+        Transform {
+            scale: Vec3::new(-1.0, 1.0, 1.0),
+            ..Default::default()
+        }
+        .matrix(),
+    );
+    let p = m.indices[0].map(|i| m.positions[i as usize]);
+    assert!((p[1] - p[0]).cross(p[2] - p[0]).z > 0.0);
+}
