@@ -45,13 +45,14 @@ impl Distribution1D {
         self.integral
     }
 
-    pub fn len(&self) -> usize {
+    /// The number of cells n.
+    pub fn cells(&self) -> usize {
         self.func.len()
     }
 
     /// The cell containing x ∈ [0, 1].
     fn cell(&self, x: f32) -> usize {
-        ((x * self.len() as f32) as usize).min(self.len() - 1)
+        ((x * self.cells() as f32) as usize).min(self.cells() - 1)
     }
 
     /// Density at x ∈ [0, 1].
@@ -66,14 +67,14 @@ impl Distribution1D {
     /// Inverts the CDF: (x ∈ [0, 1), cell index) for u ∈ [0, 1).
     pub fn sample(&self, u: f32) -> (f32, usize) {
         let u = u.clamp(0.0, ONE_MINUS_EPSILON);
-        let i = (self.cdf.partition_point(|&c| c <= u) - 1).min(self.len() - 1);
+        let i = (self.cdf.partition_point(|&c| c <= u) - 1).min(self.cells() - 1);
         let width = self.cdf[i + 1] - self.cdf[i];
         let du = if width > 0.0 {
             ((u - self.cdf[i]) / width).clamp(0.0, 1.0)
         } else {
             0.0
         };
-        let x = ((i as f32 + du) / self.len() as f32).min(ONE_MINUS_EPSILON);
+        let x = ((i as f32 + du) / self.cells() as f32).min(ONE_MINUS_EPSILON);
         (x, i)
     }
 }
@@ -102,7 +103,7 @@ impl Distribution2D {
 
     /// Number of rows.
     pub fn height(&self) -> usize {
-        self.marginal.len()
+        self.marginal.cells()
     }
 
     /// (u, v) ∈ [0, 1)² from two uniform numbers: u1 picks the column, u2 the row.

@@ -164,7 +164,7 @@ pub fn d65(lambda_nm: f32) -> f32 {
 
 /// D65 scaled to unit luminance: `d65(λ) / N` with `N = Σ D65·ȳ / Σ ȳ` (1 nm sums over
 /// 360..=830), so that [`spectrum_to_xyz`] (and the 4-lane estimator
-/// [`to_xyz`](super::to_xyz)) of this spectrum gives `Y = 1`, `X/Y = 0.950471`,
+/// `to_xyz`) of this spectrum gives `Y = 1`, `X/Y = 0.950471`,
 /// `Z/Y = 1.088828` — the white of linear sRGB.
 #[inline]
 pub fn d65_normalised(lambda_nm: f32) -> f32 {
@@ -179,7 +179,7 @@ pub fn d65_inverse_luminance() -> f32 {
 
 /// Tristimulus values of a spectrum `f` by 1 nm quadrature over 360..=830 nm, normalised so that
 /// `f ≡ 1` gives `Y = 1`: `XYZ = Σ f(λ)·(x̄, ȳ, z̄)(λ) / Σ ȳ(λ)`. The same normalisation as the
-/// Monte Carlo estimator [`to_xyz`](super::to_xyz). Accumulates in f64.
+/// Monte Carlo estimator `to_xyz`. Accumulates in f64.
 pub fn spectrum_to_xyz(f: impl Fn(f32) -> f32) -> Vec3 {
     let xyz = spectrum_to_xyz_f64(|l| f(l as f32) as f64);
     Vec3::new(xyz[0] as f32, xyz[1] as f32, xyz[2] as f32)

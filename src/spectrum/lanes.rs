@@ -1,11 +1,11 @@
 //! The spectral mode's per-path fast path: everything a path needs at the four wavelengths of
 //! a [`LaneSample`] — the Smits basis spectra and D65 (for RGB inputs) and the linear-sRGB
 //! matching functions over the sampling density (for the path's final colour) — tabulated per
-//! knot interval of [`Wavelengths::sample_visible`]'s inverse CDF ([`LaneTable`]).
+//! knot interval of `Wavelengths::sample_visible`'s inverse CDF ([`LaneTable`]).
 //!
 //! A [`LaneSample`]'s four lanes share one knot-interval position `f`, so each quantity is one
 //! 4-wide `v₀ + f·Δv` from one row of the table: a path carries 8 bytes instead of its
-//! wavelengths and a [`LaneBasis`] (192 bytes), and does no per-lane table
+//! wavelengths and a `LaneBasis` (192 bytes), and does no per-lane table
 //! lookup, index arithmetic or transpose.
 //!
 //! **What is interpolated.** Within a knot interval the sampled wavelength is linear in `f`
@@ -13,7 +13,7 @@
 //! two end knots and the renderer uses each spectrum interpolated linearly between the knots
 //! (0.06–1.06 nm apart) instead of on its own 1 nm (CMFs), 10 nm (basis) or 5 nm (D65) grid.
 //! Where a grid point falls inside an interval this differs from
-//! [`LaneBasis`] by at most a quarter of the interval times the change of
+//! `LaneBasis` by at most a quarter of the interval times the change of
 //! slope there — measured over every interval: 1.1·10⁻⁴ for albedo spectra (≤ 1), 2.4·10⁻³ for
 //! D65 (which peaks near 1.2 and has the sharpest kinks), 2.2·10⁻⁴ relative on a path's colour;
 //! a constant environment still renders as its RGB within 10⁻³ (tested). The renderer's
@@ -58,7 +58,7 @@ struct Row {
 }
 
 /// The per-knot-interval table of [`LaneSample`]s' spectra (module doc): 1024 rows of 352
-/// bytes, built once per process from [`LaneBasis`] at the knots.
+/// bytes, built once per process from `LaneBasis` at the knots.
 #[derive(Debug)]
 pub struct LaneTable {
     rows: Vec<Row>,
@@ -149,7 +149,7 @@ impl LaneTable {
         &self.rows[s.interval()]
     }
 
-    /// Reflectance-type RGB at the lanes of `s`: [`LaneBasis::albedo`](super::LaneBasis::albedo)
+    /// Reflectance-type RGB at the lanes of `s`: `LaneBasis::albedo`
     /// on this table's spectra.
     #[inline]
     pub fn albedo(&self, s: &LaneSample, rgb: Vec3) -> Vec4 {
@@ -157,7 +157,7 @@ impl LaneTable {
     }
 
     /// Illuminant-type RGB at the lanes of `s`:
-    /// [`LaneBasis::illuminant`](super::LaneBasis::illuminant) on this table's spectra.
+    /// `LaneBasis::illuminant` on this table's spectra.
     #[inline]
     pub fn illuminant(&self, s: &LaneSample, rgb: Vec3) -> Vec4 {
         let (m, unit) = split_illuminant(rgb);
@@ -166,10 +166,10 @@ impl LaneTable {
     }
 
     /// A path's linear sRGB from its lanes' radiance: the hero-wavelength estimator
-    /// `XYZ_TO_LINEAR_SRGB · Σ_l L_l·(x̄, ȳ, z̄)(λ_l)/pdf_l / (4·∫ȳ)` ([`to_xyz`](super::to_xyz)).
+    /// `XYZ_TO_LINEAR_SRGB · Σ_l L_l·(x̄, ȳ, z̄)(λ_l)/pdf_l / (4·∫ȳ)` (`to_xyz`).
     /// With `hero_only` (the secondary wavelengths were terminated) only the hero lane counts,
     /// with 4 times the weight — its pdf divided by 4, as
-    /// [`Wavelengths::terminate_secondary`] does.
+    /// `Wavelengths::terminate_secondary` does.
     #[inline]
     pub fn to_linear_srgb(&self, s: &LaneSample, radiance: Vec4, hero_only: bool) -> Vec3 {
         let l = if hero_only {

@@ -39,8 +39,8 @@
 //! * Inputs are never rejected: negative and NaN components count as 0; albedo components
 //!   above 1 are clamped to 1 (a physical albedo cannot exceed 1).
 //!
-//! For per-lookup use (textures, environment maps), build a [`LaneBasis`] once per path from
-//! its [`Wavelengths`]; each conversion is then three multiply-adds per lane.
+//! For per-lookup use (textures, environment maps), build a `LaneBasis` once per path from
+//! its `Wavelengths`; each conversion is then three multiply-adds per lane.
 
 use super::cie::{cmf_samples, d65_at, d65_inverse_luminance, LAMBDA_MIN};
 use super::color::xyz_to_srgb_f64;
@@ -362,7 +362,7 @@ impl LaneBasis {
     /// looked up already: `Σ_l L_l·cmf(λ_l)/pdf_l / (4·∫ȳ)`, lanes with pdf 0 skipped.
     #[inline]
     #[cfg(test)]
-    pub fn to_xyz(&self, radiance: Vec4, wl: &Wavelengths) -> Vec3 {
+    pub fn to_xyz(self, radiance: Vec4, wl: &Wavelengths) -> Vec3 {
         let pdf = wl.pdf();
         let l = radiance.to_array();
         let mut xyz = Vec3::ZERO;

@@ -153,7 +153,7 @@ fn sanitize_u(u: f32) -> f32 {
     }
 }
 
-/// The four wavelengths of [`Wavelengths::sample_visible`] in the compact form the renderer
+/// The four wavelengths of `Wavelengths::sample_visible` in the compact form the renderer
 /// carries per path (8 bytes): the hero sample `u` as a knot interval of the tabulated inverse
 /// CDF and a position `f` in it.
 ///
@@ -258,7 +258,7 @@ fn visible_t_range() -> (f64, f64) {
     *RANGE
 }
 
-/// The truncated `sech²` density of [`Wavelengths::sample_visible`], 1/nm (0 outside the range).
+/// The truncated `sech²` density of `Wavelengths::sample_visible`, 1/nm (0 outside the range).
 pub fn visible_pdf(lambda_nm: f64) -> f64 {
     if !(LAMBDA_MIN as f64..=LAMBDA_MAX as f64).contains(&lambda_nm) {
         return 0.0;
