@@ -39,6 +39,7 @@ macro_rules! assert_same_on_every_instruction_set {
 }
 
 pub mod accel;
+pub mod bsdf;
 pub mod camera;
 pub mod environment;
 pub mod error;

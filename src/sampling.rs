@@ -1,9 +1,7 @@
 //! Sampling routines shared by every user: piecewise-constant distributions on [0, 1] and
 //! [0, 1]², and directions on the sphere and the hemisphere.
 
-use glam::Vec3;
-
-use glam::Vec2;
+use glam::{Vec2, Vec3};
 
 const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
 
