@@ -23,12 +23,14 @@ mod conductor;
 mod dielectric;
 mod diffuse;
 pub mod microfacet;
+mod plastic;
 mod thin_dielectric;
 
 pub use conductor::Conductor;
 pub use dielectric::Dielectric;
 pub use diffuse::Diffuse;
 pub use microfacet::{Distribution, Microfacet};
+pub use plastic::{Coating, Plastic};
 pub use thin_dielectric::ThinDielectric;
 
 #[cfg(test)]
@@ -141,6 +143,7 @@ pub enum Bsdf {
     Conductor(Conductor),
     Dielectric(Dielectric),
     ThinDielectric(ThinDielectric),
+    Plastic(Plastic),
     /// No scattering: the path goes straight on (a boundary of a medium).
     Null,
 }
@@ -155,6 +158,7 @@ impl Bsdf {
             Bsdf::Conductor(b) => b.sample(wo, u),
             Bsdf::Dielectric(b) => b.sample(wo, u_lobe, u),
             Bsdf::ThinDielectric(b) => b.sample(wo, u_lobe),
+            Bsdf::Plastic(b) => b.sample(wo, u_lobe, u),
             Bsdf::Null => Some(null_sample(wo)),
         }
     }
@@ -165,6 +169,7 @@ impl Bsdf {
             Bsdf::Diffuse(b) => b.eval(wo, wi),
             Bsdf::Conductor(b) => b.eval(wo, wi),
             Bsdf::Dielectric(b) => b.eval(wo, wi),
+            Bsdf::Plastic(b) => b.eval(wo, wi),
             Bsdf::ThinDielectric(_) | Bsdf::Null => Vec4::ZERO,
         }
     }
@@ -176,6 +181,7 @@ impl Bsdf {
             Bsdf::Diffuse(b) => b.pdf(wo, wi),
             Bsdf::Conductor(b) => b.pdf(wo, wi),
             Bsdf::Dielectric(b) => b.pdf(wo, wi),
+            Bsdf::Plastic(b) => b.pdf(wo, wi),
             Bsdf::ThinDielectric(_) | Bsdf::Null => 0.0,
         }
     }
@@ -186,6 +192,7 @@ impl Bsdf {
             Bsdf::Diffuse(_) => Lobe::REFLECTION | Lobe::DIFFUSE,
             Bsdf::Conductor(b) => b.lobes(),
             Bsdf::Dielectric(b) => b.lobes(),
+            Bsdf::Plastic(b) => b.lobes(),
             Bsdf::ThinDielectric(_) => Lobe::REFLECTION | Lobe::TRANSMISSION | Lobe::SPECULAR,
             Bsdf::Null => Lobe::TRANSMISSION | Lobe::SPECULAR,
         }

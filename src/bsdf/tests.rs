@@ -61,9 +61,33 @@ fn cases() -> Vec<(String, SurfaceBsdf, Vec3)> {
         let mut masked = SurfaceBsdf::plain(Bsdf::Diffuse(Diffuse::new(Vec4::splat(0.5))));
         masked.opacity = 0.6;
         push(&mut out, format!("masked diffuse θ={theta}"), masked, wo);
+        let smooth_plastic = Plastic::new(
+            Vec4::new(0.8, 0.4, 0.2, 0.4),
+            Vec4::ONE,
+            Coating::new(1.49, None),
+            false,
+        );
+        push(
+            &mut out,
+            format!("plastic θ={theta}"),
+            SurfaceBsdf::plain(Bsdf::Plastic(smooth_plastic)),
+            wo,
+        );
         for distribution in [Distribution::Ggx, Distribution::Beckmann] {
             for &(au, av) in &ALPHAS {
                 let mf = Some(Microfacet::new(distribution, au, av));
+                let rough = Plastic::new(
+                    Vec4::new(0.8, 0.4, 0.2, 0.4),
+                    Vec4::ONE,
+                    Coating::new(1.49, mf),
+                    true,
+                );
+                push(
+                    &mut out,
+                    format!("roughplastic {distribution:?} α=({au}, {av}) θ={theta}"),
+                    SurfaceBsdf::plain(Bsdf::Plastic(rough)),
+                    wo,
+                );
                 for (metal, (eta, kappa)) in [("gold", gold()), ("copper", copper())] {
                     push(
                         &mut out,
@@ -172,6 +196,19 @@ fn eval_is_reciprocal() {
         let index = |w: Vec3| if w.z > 0.0 { 1.0 } else { d.eta.x };
         for _ in 0..200 {
             let wi = crate::sampling::uniform_sphere(rng.uniform(), rng.uniform());
+            // Facets met at grazing angles are left out: there 1 − cos²θ cancels in f32 and
+            // the transmittance, ∝ cos θ_t, loses its digits in one direction only.
+            let eta = if wo.z * wi.z > 0.0 {
+                1.0
+            } else if wo.z > 0.0 {
+                d.eta.x
+            } else {
+                1.0 / d.eta.x
+            };
+            let m = (wi * eta + wo).normalize();
+            if wo.dot(m).abs() < 0.02 || wi.dot(m).abs() < 0.02 {
+                continue;
+            }
             let a = bsdf.eval(wo, wi) / (index(wo) * index(wo));
             let b = bsdf.eval(wi, wo) / (index(wi) * index(wi));
             let tol = 2e-3 * a.max_element().max(b.max_element()) + 1e-6;
@@ -196,6 +233,15 @@ fn albedo_is_at_most_one() {
             configs.push((
                 format!("gold {alpha:?} {distribution:?}"),
                 SurfaceBsdf::plain(Bsdf::Conductor(Conductor::new(eta, kappa, Vec4::ONE, mf))),
+            ));
+            configs.push((
+                format!("plastic {alpha:?} {distribution:?}"),
+                SurfaceBsdf::plain(Bsdf::Plastic(Plastic::new(
+                    Vec4::ONE,
+                    Vec4::ONE,
+                    Coating::new(1.5, mf),
+                    false,
+                ))),
             ));
             for eta in [1.33, 1.5] {
                 configs.push((
