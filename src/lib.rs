@@ -53,5 +53,6 @@ pub mod sampling;
 pub mod scene;
 pub mod spectrum;
 pub mod stats;
+pub mod texture;
 
 pub use error::{Error, Result};
