@@ -8,8 +8,9 @@
 //!   material is treated as smooth (a delta lobe) instead.
 //!
 //! Masking is Smith's, shadowing–masking height-correlated:
-//! G(wo, wi) = 1 / (1 + Λ(wo) + Λ(wi)). GGX samples the distribution of normals visible from
-//! `wo` (Heitz 2018); Beckmann samples D(m) cos θ_m, with the matching pdf.
+//! G(wo, wi) = 1 / (1 + Λ(wo) + Λ(wi)). Both sample the distribution of normals visible from
+//! `wo`: GGX by Heitz 2018's exact method, Beckmann by inverting its slope distribution
+//! (Heitz & d'Eon 2014, with Jakob's starting guess and Newton steps).
 
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
@@ -130,32 +131,19 @@ impl Microfacet {
         self.g1(w) * wm.max(0.0) * self.d(m) / cos
     }
 
-    /// The solid-angle density of [`sample_normal`](Self::sample_normal)'s normal `m` for `w`.
+    /// The solid-angle density of [`sample_normal`](Self::sample_normal)'s normal `m` for `w`:
+    /// the visible normals' [`visible_d`](Self::visible_d).
     pub fn pdf_normal(&self, w: Vec3, m: Vec3) -> f32 {
-        match self.distribution {
-            Distribution::Ggx => self.visible_d(w, m),
-            Distribution::Beckmann => self.d(m) * m.z.max(0.0),
-        }
+        self.visible_d(w, m)
     }
 
-    /// A microfacet normal (upper hemisphere) for the direction `w` (either side; the sample
-    /// is for the side `w` is on, mirrored to z > 0): GGX by Heitz 2018's visible-normal
-    /// sampling, Beckmann from D(m) cos θ_m.
+    /// A microfacet normal (upper hemisphere) visible from the direction `w` (either side;
+    /// the sample is for the side `w` is on, mirrored to z > 0).
     pub fn sample_normal(&self, w: Vec3, u: Vec2) -> Vec3 {
+        let w = if w.z < 0.0 { -w } else { w };
         match self.distribution {
-            Distribution::Ggx => {
-                let w = if w.z < 0.0 { -w } else { w };
-                sample_ggx_visible(w, self.alpha_u, self.alpha_v, u)
-            }
-            Distribution::Beckmann => {
-                // tan²θ = −α² ln(1 − u₁) along the azimuth φ drawn for the elliptical slopes.
-                let phi = 2.0 * PI * u.y;
-                let (s, c) = phi.sin_cos();
-                // Slopes (α_u c, α_v s)·√(−ln(1 − u₁)), the anisotropic Gaussian's inverse CDF.
-                let r = (-(1.0 - u.x).max(f32::MIN_POSITIVE).ln()).sqrt();
-                let (sx, sy) = (self.alpha_u * c * r, self.alpha_v * s * r);
-                Vec3::new(-sx, -sy, 1.0).normalize()
-            }
+            Distribution::Ggx => sample_ggx_visible(w, self.alpha_u, self.alpha_v, u),
+            Distribution::Beckmann => sample_beckmann_visible(w, self.alpha_u, self.alpha_v, u),
         }
     }
 }
@@ -181,6 +169,115 @@ fn sample_ggx_visible(w: Vec3, alpha_u: f32, alpha_v: f32, u: Vec2) -> Vec3 {
     let p3 = (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt();
     let nh = p1 * t1 + p2 * t2 + p3 * wh;
     Vec3::new(alpha_u * nh.x, alpha_v * nh.y, nh.z.max(1e-6)).normalize()
+}
+
+/// Visible-normal sampling of the Beckmann distribution: stretch `w` (z > 0) to unit
+/// roughness, sample the slopes visible from it ([`beckmann_visible_slopes`]), rotate them to
+/// `w`'s azimuth, unstretch, and turn the slope into a normal m ∝ (−x̃, −ỹ, 1).
+fn sample_beckmann_visible(w: Vec3, alpha_u: f32, alpha_v: f32, u: Vec2) -> Vec3 {
+    let ws = Vec3::new(alpha_u * w.x, alpha_v * w.y, w.z).normalize();
+    let r = (ws.x * ws.x + ws.y * ws.y).sqrt();
+    let (cos_phi, sin_phi) = if r > 0.0 {
+        (ws.x / r, ws.y / r)
+    } else {
+        (1.0, 0.0)
+    };
+    let (x, y) = beckmann_visible_slopes(ws.z as f64, u.x as f64, u.y as f64);
+    let (x, y) = (x as f32, y as f32);
+    let (sx, sy) = (cos_phi * x - sin_phi * y, sin_phi * x + cos_phi * y);
+    Vec3::new(-alpha_u * sx, -alpha_v * sy, 1.0).normalize()
+}
+
+/// The slopes (x̃, ỹ) of unit-roughness Beckmann normals visible from a direction at
+/// cos θ = `cos` in the xz plane: x̃ from the inverse of its marginal CDF
+/// C(x̃) = (1 + erf(x̃) + tan θ e^(−x̃²)/√π) / (1 + erf(cot θ) + tan θ e^(−cot²θ)/√π), found by
+/// Newton's method kept inside a bracket; ỹ is Gaussian, erf⁻¹(2u₂ − 1).
+fn beckmann_visible_slopes(cos: f64, u1: f64, u2: f64) -> (f64, f64) {
+    let u1 = u1.clamp(1e-6, 1.0 - 1e-6);
+    let u2 = u2.clamp(1e-6, 1.0 - 1e-6);
+    let y = erf_inv(2.0 * u2 - 1.0);
+    if cos > 0.9999 {
+        // At normal incidence the visible slopes are the plain Gaussian ones.
+        let r = (-(1.0 - u1).ln()).sqrt();
+        let phi = 2.0 * std::f64::consts::PI * u2;
+        return (r * phi.cos(), r * phi.sin());
+    }
+    let sin = (1.0 - cos * cos).max(0.0).sqrt();
+    let tan = sin / cos;
+    let cot = 1.0 / tan;
+    let inv_sqrt_pi = 1.0 / std::f64::consts::PI.sqrt();
+    let norm = 1.0 / (1.0 + erf(cot) + inv_sqrt_pi * tan * (-cot * cot).exp());
+    // Work in b = erf(x̃) ∈ (−1, erf(cot θ)): the CDF is monotone in it.
+    let (mut lo, mut hi) = (-1.0, erf(cot));
+    let theta = cos.acos();
+    let fit = 1.0 + theta * (-0.876 + theta * (0.4265 - 0.0594 * theta));
+    let mut b = hi - (1.0 + hi) * (1.0 - u1).powf(fit);
+    for _ in 0..20 {
+        if !(b > lo && b < hi) {
+            b = 0.5 * (lo + hi);
+        }
+        let x = erf_inv(b);
+        let value = norm * (1.0 + b + inv_sqrt_pi * tan * (-x * x).exp()) - u1;
+        if value.abs() < 1e-9 {
+            break;
+        }
+        if value > 0.0 {
+            hi = b;
+        } else {
+            lo = b;
+        }
+        let derivative = norm * (1.0 - x * tan);
+        b -= value / derivative;
+    }
+    (erf_inv(b), y)
+}
+
+/// erf⁻¹(x) for x ∈ (−1, 1): Giles' single-precision approximation, then two Newton steps
+/// on [`erf`].
+pub fn erf_inv(x: f64) -> f64 {
+    let x = x.clamp(-1.0 + 1e-15, 1.0 - 1e-15);
+    let mut w = -((1.0 - x) * (1.0 + x)).ln();
+    let p = if w < 5.0 {
+        w -= 2.5;
+        let mut p = 2.810_226_36e-8;
+        for c in [
+            3.432_739_39e-7,
+            -3.523_387_7e-6,
+            -4.391_506_54e-6,
+            2.185_808_7e-4,
+            -1.253_725_03e-3,
+            -4.177_681_64e-3,
+            2.466_407_27e-1,
+            1.501_409_41,
+        ] {
+            p = c + p * w;
+        }
+        p
+    } else {
+        w = w.sqrt() - 3.0;
+        let mut p = -2.002_142_57e-4;
+        for c in [
+            1.009_505_58e-4,
+            1.349_343_22e-3,
+            -3.673_428_44e-3,
+            5.739_507_73e-3,
+            -7.622_461_3e-3,
+            9.438_870_47e-3,
+            1.001_674_06,
+            2.832_976_82,
+        ] {
+            p = c + p * w;
+        }
+        p
+    };
+    let mut r = p * x;
+    for _ in 0..2 {
+        let d = 2.0 / std::f64::consts::PI.sqrt() * (-r * r).exp();
+        if d > 0.0 {
+            r -= (erf(r) - x) / d;
+        }
+    }
+    r
 }
 
 /// The error function, |error| < 1.2·10⁻⁷ (Numerical Recipes' erfc by Chebyshev fit, written
@@ -215,6 +312,14 @@ pub fn erf(x: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn erf_inv_inverts_erf() {
+        for x in [-0.999, -0.9, -0.5, -0.1, 0.0, 0.2, 0.7, 0.95, 0.9999] {
+            let y = erf_inv(x);
+            assert!((erf(y) - x).abs() < 3e-7, "erf(erf_inv({x})) = {}", erf(y));
+        }
+    }
 
     #[test]
     fn erf_matches_known_values() {

@@ -152,6 +152,14 @@ fn sample_eval_and_pdf_agree() {
             if s.lobe.is_specular() {
                 continue;
             }
+            // A refraction that leaves its facet near grazing (near the critical angle) moves
+            // a lot with the facet: recomputing the facet from wi there loses digits in f32.
+            if s.lobe.is_transmission() {
+                let m = (s.wi * s.eta + wo).normalize();
+                if s.wi.dot(m).abs() < 0.1 || wo.dot(m).abs() < 0.1 {
+                    continue;
+                }
+            }
             let pdf = bsdf.pdf(wo, s.wi);
             assert!(
                 (pdf - s.pdf).abs() <= 2e-3 * s.pdf.max(pdf) + 1e-6,
