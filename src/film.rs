@@ -2,13 +2,16 @@
 //!
 //! Samples are summed per pixel together with their count, so a partially rendered image is
 //! still normalised correctly per pixel. Output goes to PNG (exposure, sRGB transfer, 8 bits,
-//! clamped) or OpenEXR (linear 32-bit float RGB), always through a temporary file in the
-//! destination folder that is renamed into place only when it is complete: a failed or
-//! interrupted write never leaves a broken file behind.
+//! clamped) or OpenEXR (linear 32-bit float RGB), through [`output`]: a regular file by way of
+//! a temporary file in the destination folder that is renamed into place only when it is
+//! complete (a failed or interrupted write never leaves a broken file behind), a device or FIFO
+//! written in place, never replaced.
+
+pub mod output;
 
 use crate::error::{Error, Result};
 use glam::Vec3;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Accumulated radiance of a `width × height` image, row-major from the top-left pixel.
 #[derive(Debug, Clone)]
@@ -374,65 +377,52 @@ pub fn write_image_with(
         width as usize * height as usize,
         "pixel buffer size"
     );
-    let tmp = temp_path(path);
-    let result = match format {
-        Format::Png => write_png(&tmp, width, height, pixels, png),
-        Format::Exr => write_exr(&tmp, width, height, pixels, meta),
-    }
-    .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e)));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    output::write_output(path, |w| match format {
+        Format::Png => write_png(w, path, width, height, pixels, png),
+        Format::Exr => write_exr(w, path, width, height, pixels, meta),
+    })
 }
 
-/// A hidden temporary file next to `path`: `.NAME.PID.tmp`.
-/// Writes `bytes` to `path` through a temporary file next to it that is renamed into place, so
-/// `path` is either complete or absent.
+/// Writes `bytes` to `path` as [`output::write_output`] does: a regular file through a
+/// temporary file next to it that is renamed into place, so `path` is either complete or as it
+/// was; a device or FIFO written in place.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = temp_path(path);
-    std::fs::write(&tmp, bytes).map_err(|e| Error::io(path, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        Error::io(path, e)
-    })
+    output::write_bytes(path, bytes)
 }
 
-fn temp_path(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
-}
-
-fn write_png(tmp: &Path, width: u32, height: u32, pixels: &[Vec3], opts: PngOptions) -> Result<()> {
+fn write_png(
+    w: &mut dyn output::WriteSeek,
+    path: &Path,
+    width: u32,
+    height: u32,
+    pixels: &[Vec3],
+    opts: PngOptions,
+) -> Result<()> {
+    use image::ImageEncoder;
+    use std::io::Write;
     let bytes = to_srgb8(pixels, opts);
-    image::save_buffer_with_format(
-        tmp,
-        &bytes,
-        width,
-        height,
-        image::ColorType::Rgb8,
-        image::ImageFormat::Png,
-    )
-    .map_err(|e| match e {
-        image::ImageError::IoError(io) => Error::io(tmp, io),
-        other => Error::invalid(format!("{}: {other}", tmp.display())),
-    })
+    let mut buffered = std::io::BufWriter::new(w);
+    image::codecs::png::PngEncoder::new(&mut buffered)
+        .write_image(&bytes, width, height, image::ExtendedColorType::Rgb8)
+        .map_err(|e| match e {
+            image::ImageError::IoError(io) => Error::io(path, io),
+            other => Error::invalid(format!("{}: {other}", path.display())),
+        })?;
+    buffered.flush().map_err(|e| Error::io(path, e))
 }
 
 fn write_exr(
-    tmp: &Path,
+    w: &mut dyn output::WriteSeek,
+    path: &Path,
     width: u32,
     height: u32,
     pixels: &[Vec3],
     meta: &Metadata,
 ) -> crate::error::Result<()> {
     use exr::prelude::*;
-    let w = width as usize;
+    let wd = width as usize;
     let channels = SpecificChannels::rgb(|pos: Vec2<usize>| {
-        let p = pixels[pos.y() * w + pos.x()];
+        let p = pixels[pos.y() * wd + pos.x()];
         (p.x, p.y, p.z)
     });
     // Tiles in increasing order: with the crate's default (unspecified order) its threads
@@ -442,7 +432,7 @@ fn write_exr(
         ..Encoding::FAST_LOSSLESS
     };
     let layer = Layer::new(
-        (w, height as usize),
+        (wd, height as usize),
         LayerAttributes::default(),
         encoding,
         channels,
@@ -464,9 +454,9 @@ fn write_exr(
         Text::from(METADATA_ATTRIBUTE),
         AttributeValue::Text(Text::from(fields.join("; ").as_str())),
     );
-    image.write().to_file(tmp).map_err(|e| match e {
-        exr::error::Error::Io(io) => crate::error::Error::io(tmp, io),
-        other => crate::error::Error::invalid(format!("{}: {other}", tmp.display())),
+    image.write().to_unbuffered(w).map_err(|e| match e {
+        exr::error::Error::Io(io) => crate::error::Error::io(path, io),
+        other => crate::error::Error::invalid(format!("{}: {other}", path.display())),
     })
 }
 

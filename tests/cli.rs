@@ -379,9 +379,37 @@ fn absurd_size_is_refused_with_estimate() {
 /// Sends SIGINT to a child process, as a Ctrl-C in its terminal would (no external `kill`:
 /// the Debian 13 test root has none).
 fn interrupt(running: &Running) {
+    send(running, nix::sys::signal::Signal::SIGINT);
+}
+
+/// Sends `signal` to a running child process.
+fn send(running: &Running, signal: nix::sys::signal::Signal) {
     let child = running.0.as_ref().expect("running child");
     let pid = nix::unistd::Pid::from_raw(child.id() as i32);
-    nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGINT).expect("send SIGINT");
+    nix::sys::signal::kill(pid, signal).unwrap_or_else(|e| panic!("send {signal}: {e}"));
+}
+
+/// The names of the temporary files (`*.tmp`) in `dir`.
+fn temporaries(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".tmp"))
+        .collect()
+}
+
+/// Checks that `path` is a partial EXR of `w × h` finite pixels, said to be partial.
+fn assert_partial_exr(path: &Path, size: (u32, u32)) {
+    let (w, h, px) = specula::film::read_exr(path).expect("a valid EXR");
+    assert_eq!((w, h), size);
+    assert!(px.iter().all(|p| p.is_finite()));
+    let meta = specula::film::read_exr_metadata(path).unwrap();
+    assert!(
+        meta.iter()
+            .any(|(k, v)| k == "specula:complete" && v == "false"),
+        "{meta:?}"
+    );
+    assert!(meta.iter().any(|(k, _)| k == "specula:partial"), "{meta:?}");
 }
 
 /// A child process that is killed if the test fails before it ends (no stray renders).
@@ -455,10 +483,13 @@ fn first_interrupt_writes_a_partial_image() {
 
 #[test]
 fn second_interrupt_aborts_without_output() {
+    use nix::sys::signal::Signal;
     let dir = common::temp_dir("sigint-twice");
-    // Every tile is slow here: the camera sits between two parallel perfect mirrors, so each
-    // path bounces until max_depth (20000 rays per camera ray) and the tiles in flight after
-    // the first Ctrl-C take seconds; the second Ctrl-C finds the render still running.
+    // Every path is long here: the camera sits between two parallel perfect mirrors, so each
+    // path bounces until max_depth (20000 rays per camera ray). The first signal stops the
+    // render within a bounce wave; for the second to land before the partial image is written,
+    // the process is stopped, sent two signals (SIGINT, then SIGTERM: two of one kind would
+    // merge into one) and continued, so that it gets them back to back.
     std::fs::write(
         dir.join("slow.toml"),
         "[camera]\norigin = [0, 0, 0]\ntarget = [1, 0, 1]\nfov = 20\n\
@@ -488,9 +519,10 @@ fn second_interrupt_aborts_without_output() {
             .unwrap(),
     ));
     std::thread::sleep(std::time::Duration::from_millis(1500));
-    interrupt(&child);
-    std::thread::sleep(std::time::Duration::from_millis(100));
-    interrupt(&child);
+    send(&child, Signal::SIGSTOP);
+    send(&child, Signal::SIGINT);
+    send(&child, Signal::SIGTERM);
+    send(&child, Signal::SIGCONT);
     let o = wait_bounded(child, 120);
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
     assert!(
@@ -499,4 +531,359 @@ fn second_interrupt_aborts_without_output() {
         stderr(&o)
     );
     assert!(!dir.join("never.png").exists());
+    assert_eq!(temporaries(&dir), Vec::<String>::new());
+}
+
+/// SIGTERM — what `timeout` and batch schedulers send — is handled like a Ctrl-C: the render
+/// stops, the partial image is written and said to be partial, exit status 130, no temporary
+/// file left.
+#[test]
+fn sigterm_writes_a_partial_image() {
+    let dir = common::temp_dir("sigterm");
+    let child = start_long_render(&dir, "partial.exr");
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    send(&child, nix::sys::signal::Signal::SIGTERM);
+    let o = wait_bounded(child, 120);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(err.contains("partial image"), "{err}");
+    assert_partial_exr(&dir.join("partial.exr"), (320, 240));
+    assert_eq!(temporaries(&dir), Vec::<String>::new());
+}
+
+/// A closed box of perfect mirrors around the camera and the largest max_depth: roulette keeps
+/// a mirror's path with p = max(albedo) = 1 (off, it would end every path at the split depth),
+/// so no path ever ends, and no batch does. The first Ctrl-C must still stop the render within
+/// seconds (the stop flag is checked per bounce wave), and the partial image holds only
+/// completed samples (here none: every pixel black, none NaN).
+#[test]
+fn a_path_that_never_ends_stops_on_the_first_interrupt() {
+    let dir = common::temp_dir("sigint-endless");
+    let quads = [
+        ([-1.01, -1.01, -1.0], [2.02, 0.0, 0.0], [0.0, 2.02, 0.0]),
+        ([-1.01, -1.01, 1.0], [0.0, 2.02, 0.0], [2.02, 0.0, 0.0]),
+        ([-1.01, -1.0, -1.01], [0.0, 0.0, 2.02], [2.02, 0.0, 0.0]),
+        ([-1.01, 1.0, -1.01], [2.02, 0.0, 0.0], [0.0, 0.0, 2.02]),
+        ([-1.0, -1.01, -1.01], [0.0, 2.02, 0.0], [0.0, 0.0, 2.02]),
+        ([1.0, -1.01, -1.01], [0.0, 0.0, 2.02], [0.0, 2.02, 0.0]),
+    ];
+    let mut scene = String::from(
+        "[camera]\norigin = [0, 0, 0]\ntarget = [1, 0.3, 0.2]\nfov = 60\n\
+         [[material]]\nname = \"m\"\nillum = 3\nks = [1, 1, 1]\n",
+    );
+    for (c, e1, e2) in quads {
+        scene.push_str(&format!(
+            "[[quad]]\ncorner = {c:?}\nedge1 = {e1:?}\nedge2 = {e2:?}\nmaterial = \"m\"\n"
+        ));
+    }
+    std::fs::write(dir.join("box.toml"), scene).unwrap();
+    let child = Running(Some(
+        Command::new(env!("CARGO_BIN_EXE_specula"))
+            .args([
+                "render",
+                "box.toml",
+                "--accel",
+                "bvh",
+                "--rgb",
+                "--max-depth",
+                "4294967295",
+                "--size",
+                "16x16",
+                "--spp",
+                "8",
+                "-o",
+                "box.exr",
+            ])
+            .current_dir(&dir)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap(),
+    ));
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    interrupt(&child);
+    let o = wait_bounded(child, 10);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(err.contains("partial image"), "{err}");
+    assert!(!err.contains("aborting"), "{err}");
+    let path = dir.join("box.exr");
+    assert_partial_exr(&path, (16, 16));
+    let meta = specula::film::read_exr_metadata(&path).unwrap();
+    assert!(
+        meta.iter()
+            .any(|(k, v)| k == "specula:partial" && v.starts_with("0 of 2048 ")),
+        "{meta:?}"
+    );
+    assert_eq!(temporaries(&dir), Vec::<String>::new());
+}
+
+/// A second signal while the outputs are written aborts at once and removes the temporary file
+/// in flight. The process is stopped (SIGSTOP) as soon as its temporary file appears, sent
+/// SIGINT and SIGTERM, and continued: the first signal lets the write go on, the second aborts.
+/// (Should the write win the race and rename its file into place, the image is complete; what
+/// may never be left is the temporary file.)
+#[test]
+fn a_second_signal_during_the_write_leaves_no_temporary_file() {
+    use nix::sys::signal::Signal;
+    let dir = common::temp_dir("signal-write");
+    let child = Running(Some(
+        Command::new(env!("CARGO_BIN_EXE_specula"))
+            .args([
+                "render",
+                "--accel",
+                "bvh",
+                "--size",
+                "1024x1024",
+                "--spp",
+                "1",
+                "-o",
+                "big.png",
+            ])
+            .current_dir(&dir)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap(),
+    ));
+    let start = std::time::Instant::now();
+    // The image's temporary file (not the probe of the output checks before the render).
+    let writing = |dir: &Path| temporaries(dir).iter().any(|t| t.starts_with(".big.png."));
+    let caught = loop {
+        if writing(&dir) {
+            send(&child, Signal::SIGSTOP);
+            break writing(&dir);
+        }
+        let running = child.0.as_ref().unwrap().id();
+        assert!(
+            start.elapsed().as_secs() < 120,
+            "no temporary file appeared (pid {running})"
+        );
+        std::thread::sleep(std::time::Duration::from_micros(200));
+    };
+    send(&child, Signal::SIGINT);
+    send(&child, Signal::SIGTERM);
+    send(&child, Signal::SIGCONT);
+    let o = wait_bounded(child, 60);
+    let err = stderr(&o);
+    assert_eq!(temporaries(&dir), Vec::<String>::new(), "{err}");
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(err.contains("aborting without output"), "{err}");
+    if dir.join("big.png").exists() {
+        assert!(!caught || image_is_complete(&dir.join("big.png")), "{err}");
+    }
+}
+
+fn image_is_complete(path: &Path) -> bool {
+    let bytes = std::fs::read(path).unwrap();
+    bytes.ends_with(&[0x49, 0x45, 0x4e, 0x44, 0xae, 0x42, 0x60, 0x82])
+}
+
+/// A symlink to one of the scene's inputs, and a hard link of one, are that input: refused.
+#[cfg(unix)]
+#[test]
+fn outputs_linked_to_an_input_are_refused() {
+    let dir = common::temp_dir("linked-outputs");
+    let obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+    std::fs::write(dir.join("m.obj"), obj).unwrap();
+    let scene = "[[mesh]]\npath = \"m.obj\"\n";
+    std::fs::write(dir.join("scene.toml"), scene).unwrap();
+    std::os::unix::fs::symlink("scene.toml", dir.join("stats.json")).unwrap();
+    std::fs::hard_link(dir.join("m.obj"), dir.join("out.png")).unwrap();
+    let base = [
+        "render",
+        "scene.toml",
+        "-q",
+        "--accel",
+        "bvh",
+        "--size",
+        "8x8",
+    ];
+    let o = specula(
+        &[&base[..], &["--spp", "1", "--stats", "stats.json"]].concat(),
+        &dir,
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert_eq!(
+        stderr(&o).trim(),
+        "specula: error: stats.json: the output file is one of the input files (scene.toml)"
+    );
+    let o = specula(
+        &[&base[..], &["--spp", "1", "-o", "out.png"]].concat(),
+        &dir,
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert_eq!(
+        stderr(&o).trim(),
+        "specula: error: out.png: the output file is one of the input files (m.obj)"
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.join("scene.toml")).unwrap(),
+        scene
+    );
+    assert_eq!(std::fs::read_to_string(dir.join("m.obj")).unwrap(), obj);
+    assert!(std::fs::symlink_metadata(dir.join("stats.json"))
+        .unwrap()
+        .file_type()
+        .is_symlink());
+    assert_eq!(temporaries(&dir), Vec::<String>::new());
+}
+
+/// A symlinked output replaces the file it points to, and stays a link.
+#[cfg(unix)]
+#[test]
+fn a_symlinked_output_replaces_its_target() {
+    let dir = common::temp_dir("symlinked-output");
+    std::fs::create_dir(dir.join("renders")).unwrap();
+    std::fs::write(dir.join("renders/real.png"), "old").unwrap();
+    std::os::unix::fs::symlink("renders/real.png", dir.join("link.png")).unwrap();
+    let o = specula(
+        &[
+            "render", "-q", "--accel", "bvh", "--size", "8x8", "--spp", "1", "-o", "link.png",
+        ],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::symlink_metadata(dir.join("link.png"))
+        .unwrap()
+        .file_type()
+        .is_symlink());
+    let bytes = std::fs::read(dir.join("renders/real.png")).unwrap();
+    assert!(bytes.starts_with(b"\x89PNG"), "not replaced by a PNG");
+    assert_eq!(temporaries(&dir.join("renders")), Vec::<String>::new());
+}
+
+/// `--stats` to a FIFO is written through it, not replaced by a regular file.
+#[cfg(unix)]
+#[test]
+fn stats_to_a_fifo_are_written_through_it() {
+    use std::os::unix::fs::FileTypeExt;
+    let dir = common::temp_dir("stats-fifo");
+    let fifo = dir.join("stats.json");
+    let made = Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .expect("run mkfifo");
+    assert!(made.success());
+    let (tx, rx) = std::sync::mpsc::channel();
+    {
+        let fifo = fifo.clone();
+        // Blocks until specula opens the FIFO; never joined (a broken writer would leave it
+        // blocked), only waited for with a timeout.
+        std::thread::spawn(move || tx.send(std::fs::read_to_string(fifo)));
+    }
+    let o = specula(
+        &[
+            "render",
+            "-q",
+            "--accel",
+            "bvh",
+            "--size",
+            "8x8",
+            "--spp",
+            "1",
+            "-o",
+            "out.png",
+            "--stats",
+            "stats.json",
+        ],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::metadata(&fifo).unwrap().file_type().is_fifo());
+    let text = rx
+        .recv_timeout(std::time::Duration::from_secs(10))
+        .expect("nothing was written to the FIFO")
+        .unwrap();
+    let json: serde_json::Value = serde_json::from_str(&text).expect("JSON from the FIFO");
+    assert_eq!(json["width"], 8);
+    assert_eq!(temporaries(&dir), Vec::<String>::new());
+}
+
+/// `--stats /dev/stdout` writes the JSON to the process's standard output.
+#[cfg(unix)]
+#[test]
+fn stats_to_stdout() {
+    let dir = common::temp_dir("stats-stdout");
+    let o = specula(
+        &[
+            "render",
+            "-q",
+            "--accel",
+            "bvh",
+            "--size",
+            "8x8",
+            "--spp",
+            "1",
+            "-o",
+            "out.png",
+            "--stats",
+            "/dev/stdout",
+        ],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let json: serde_json::Value =
+        serde_json::from_slice(&o.stdout).expect("the stats JSON on stdout");
+    assert_eq!(json["height"], 8);
+    assert!(dir.join("out.png").exists());
+}
+
+/// A socket is neither replaced nor written to.
+#[cfg(unix)]
+#[test]
+fn stats_to_a_socket_are_refused() {
+    let dir = common::temp_dir("stats-socket");
+    let _listener = std::os::unix::net::UnixListener::bind(dir.join("s.json")).unwrap();
+    let o = specula(
+        &[
+            "render", "-q", "--accel", "bvh", "--size", "8x8", "--spp", "1", "-o", "out.png",
+            "--stats", "s.json",
+        ],
+        &dir,
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert_eq!(
+        stderr(&o).trim(),
+        "specula: error: s.json: is a socket, not a file"
+    );
+    assert!(!dir.join("out.png").exists());
+}
+
+/// `specula bench --table` may not replace a mesh it measures, nor the mesh's MTL file.
+#[test]
+fn bench_table_may_not_replace_its_mesh() {
+    let dir = common::temp_dir("bench-table");
+    let obj = "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+    std::fs::write(dir.join("m.obj"), obj).unwrap();
+    std::fs::write(dir.join("m.mtl"), "newmtl a\nKd 1 1 1\n").unwrap();
+    for table in ["m.obj", "m.mtl"] {
+        let o = specula(
+            &[
+                "bench",
+                "--mesh",
+                "m.obj",
+                "--reps",
+                "1",
+                "--size",
+                "4",
+                "--threads",
+                "1",
+                "--rays",
+                "camera",
+                "--chart",
+                "c.png",
+                "--table",
+                table,
+            ],
+            &dir,
+        );
+        assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+        assert_eq!(
+            stderr(&o).trim(),
+            format!("specula: error: {table}: the output file is one of the input files")
+        );
+        assert!(!dir.join("c.png").exists());
+    }
+    assert_eq!(std::fs::read_to_string(dir.join("m.obj")).unwrap(), obj);
 }

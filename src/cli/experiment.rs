@@ -470,6 +470,7 @@ pub fn reference(
     if let Some(r) = read_cached(&exr, &json, &key, settings) {
         return Ok(r);
     }
+    film::output::check_outputs(&[&exr, &json], &prepared.scene.inputs)?;
     let out = prepared.render(settings);
     let mut r = Reference::from_render(&out, key, settings);
     film::write_image_with(
@@ -486,7 +487,7 @@ pub fn reference(
     )?;
     let text = serde_json::to_string_pretty(&r.info)
         .map_err(|e| Error::invalid(format!("{}: {e}", json.display())))?;
-    std::fs::write(&json, text + "\n").map_err(|e| Error::io(&json, e))?;
+    film::write_atomic(&json, (text + "\n").as_bytes())?;
     r.path = Some(exr);
     Ok(r)
 }
@@ -852,6 +853,7 @@ pub fn run_roulette(config: &Config) -> Result<RouletteReport> {
     for demo in config.demos() {
         let prepared =
             Prepared::load_with(&demo.scene, demo.environment.as_deref(), config.backend)?;
+        check_report_outputs(config, &prepared.scene.inputs)?;
         let base = prepared.base_settings(config.width, config.height, demo.spp);
         let ref_settings = RenderSettings {
             spp: config.reference_spp,
@@ -890,6 +892,7 @@ pub fn run_roulette(config: &Config) -> Result<RouletteReport> {
     }
     let elephant = Demo::glass_elephant(&config.models_dir);
     let prepared = Prepared::load(&elephant.scene, config.backend)?;
+    check_report_outputs(config, &prepared.scene.inputs)?;
     let mut disappearance = disappearance(
         &prepared,
         config.width,
@@ -921,15 +924,27 @@ pub fn run_roulette(config: &Config) -> Result<RouletteReport> {
     })
 }
 
+/// The files [`roulette_command`] writes into `config.out_dir`.
+fn report_outputs(config: &Config) -> [PathBuf; 3] {
+    ["roulette.md", "roulette.png", "roulette.json"].map(|f| config.out_dir.join(f))
+}
+
+/// Refuses report outputs that would replace one of a demo scene's `inputs` (or each other),
+/// before its renders are spent.
+fn check_report_outputs(config: &Config, inputs: &[PathBuf]) -> Result<()> {
+    let outputs = report_outputs(config);
+    let outputs: Vec<&Path> = outputs.iter().map(PathBuf::as_path).collect();
+    specula::film::output::check_outputs(&outputs, inputs)
+}
+
 /// Runs the roulette experiment and writes `roulette.md`, `roulette.png` and `roulette.json`
 /// into `config.out_dir` (created if missing).
 pub fn roulette_command(config: &Config) -> Result<RouletteReport> {
     std::fs::create_dir_all(&config.out_dir).map_err(|e| Error::io(&config.out_dir, e))?;
     let report = run_roulette(config)?;
-    let md = config.out_dir.join("roulette.md");
+    let [md, png, json] = report_outputs(config);
     specula::film::write_atomic(&md, report.markdown().as_bytes())?;
-    write_chart(&report, &config.out_dir.join("roulette.png"))?;
-    let json = config.out_dir.join("roulette.json");
+    write_chart(&report, &png)?;
     let text = serde_json::to_string_pretty(&report)
         .map_err(|e| Error::invalid(format!("{}: {e}", json.display())))?;
     specula::film::write_atomic(&json, (text + "\n").as_bytes())?;

@@ -2,8 +2,11 @@
 //! lab of `bench` and `experiment` (kept out of the library).
 //!
 //! Exit codes: 0 success; 1 an error in the input, the output or the render (one line on
-//! stderr, no output file written); 2 a malformed command line; 130 interrupted by Ctrl-C (after
-//! one Ctrl-C the partial image is written and said to be partial; after two, nothing is).
+//! stderr, no output file written); 2 a malformed command line; 130 interrupted by a signal —
+//! SIGINT (Ctrl-C), SIGTERM (`timeout`, batch schedulers) or SIGHUP, all handled alike. During a
+//! render the first signal stops it within a bounce wave and the partial image is written and
+//! said to be partial; a second signal, or a first one outside a render, aborts at once:
+//! nothing more is written and every temporary file in flight is removed.
 
 mod bench;
 mod chart;
@@ -18,8 +21,7 @@ use specula::scene::Scene;
 use specula::stats::RenderStats;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 use std::time::Instant;
 
 #[derive(Parser)]
@@ -146,12 +148,51 @@ fn parse_on_off(s: &str) -> std::result::Result<bool, String> {
     }
 }
 
-/// Exit status of an interrupted render.
+/// Exit status of an interrupted run (128 + SIGINT's number, whichever signal it was: the
+/// handler is not told which).
 const EXIT_INTERRUPTED: i32 = 130;
+
+/// Set by the first signal; a render's cancel flag.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// What the first signal does ([`install_signal_handler`]): [`ABORT`], [`STOP_RENDER`] or
+/// [`FINISH_WRITING`].
+static ON_FIRST_SIGNAL: AtomicU8 = AtomicU8::new(ABORT);
+/// Remove the temporary files in flight and exit.
+const ABORT: u8 = 0;
+/// Stop the render (it writes its partial image).
+const STOP_RENDER: u8 = 1;
+/// Let the outputs being written be finished.
+const FINISH_WRITING: u8 = 2;
+
+/// Handles SIGINT, SIGTERM and SIGHUP (the `ctrlc` crate's `termination` feature), on a thread
+/// of its own: the first signal does what [`ON_FIRST_SIGNAL`] says, a second one aborts. An
+/// abort removes every temporary output file in flight before it exits
+/// ([`film::output::abandon_writes`]), so no signal leaves one behind.
+fn install_signal_handler() {
+    let _ = ctrlc::set_handler(|| {
+        let again = INTERRUPTED.swap(true, Ordering::SeqCst);
+        match ON_FIRST_SIGNAL.load(Ordering::SeqCst) {
+            STOP_RENDER if !again => eprintln!(
+                "\nspecula: interrupted: stopping the render to write what is done (Ctrl-C again aborts)"
+            ),
+            FINISH_WRITING if !again => eprintln!(
+                "\nspecula: interrupted: finishing the output files (Ctrl-C again aborts)"
+            ),
+            _ => {
+                film::output::abandon_writes();
+                let again = if again { " again" } else { "" };
+                eprintln!("\nspecula: interrupted{again}: aborting without output");
+                std::process::exit(EXIT_INTERRUPTED);
+            }
+        }
+    });
+}
 
 /// Runs the command line and exits with its status.
 pub fn main() {
     let cli = Cli::try_parse().unwrap_or_else(|e| usage_error(e));
+    install_signal_handler();
     let result = match cli.command {
         Command::Render(args) => render(args),
         Command::Info => info(),
@@ -296,16 +337,17 @@ fn render(args: RenderArgs) -> Result<()> {
         .clone()
         .or_else(|| scene.output.clone())
         .unwrap_or_else(|| PathBuf::from("specula.png"));
-    check_output(&output, &scene.inputs)?;
-    if let Some(stats) = &args.stats {
-        check_writable(stats)?;
-    }
+    film::Format::from_path(&output)?;
     if let Some(v) = &args.variance {
         if film::Format::from_path(v)? != film::Format::Exr {
             bail!("{}: the variance image must be an .exr file", v.display());
         }
-        check_output(v, &scene.inputs)?;
     }
+    let outputs: Vec<&Path> = std::iter::once(output.as_path())
+        .chain(args.variance.as_deref())
+        .chain(args.stats.as_deref())
+        .collect();
+    film::output::check_outputs(&outputs, &scene.inputs)?;
     let load_time = t_load.elapsed();
 
     let backend = args.accel.or(scene.accel).unwrap_or_default();
@@ -339,29 +381,19 @@ fn render(args: RenderArgs) -> Result<()> {
         )
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
-    // First Ctrl-C: stop at the next tile boundary and write what is done; second: abort.
-    let cancel = Arc::new(AtomicBool::new(false));
-    {
-        let cancel = cancel.clone();
-        let _ = ctrlc::set_handler(move || {
-            if cancel.swap(true, Ordering::SeqCst) {
-                eprintln!("\nspecula: interrupted again: aborting without output");
-                std::process::exit(EXIT_INTERRUPTED);
-            }
-            eprintln!(
-                "\nspecula: interrupted: finishing the tiles in flight (Ctrl-C again aborts)"
-            );
-        });
-    }
+    // From here the first signal stops the render, which writes what is done; until the
+    // outputs are written, a second one aborts without output.
     let progress = |n: u64| bar.inc(n);
     let control = RenderControl {
-        cancel: &cancel,
+        cancel: &INTERRUPTED,
         progress: &progress,
         trace_out_of_view: false,
     };
+    ON_FIRST_SIGNAL.store(STOP_RENDER, Ordering::SeqCst);
     let out = pool.install(
         || specula::with_traverse!(&accel, a => integrator::render(&scene, a, &settings, &control)),
     );
+    ON_FIRST_SIGNAL.store(FINISH_WRITING, Ordering::SeqCst);
     bar.finish_and_clear();
 
     let pixels_out = out.film.pixels();
@@ -447,50 +479,6 @@ fn render(args: RenderArgs) -> Result<()> {
         std::process::exit(EXIT_INTERRUPTED);
     }
     Ok(())
-}
-
-/// Refuses an output path that is one of the scene's input files, whose format is unknown, or
-/// that cannot be written ([`check_writable`]) — before any rendering time is spent.
-fn check_output(output: &Path, inputs: &[PathBuf]) -> Result<()> {
-    film::Format::from_path(output)?;
-    if let Ok(out) = output.canonicalize() {
-        for input in inputs {
-            if input.canonicalize().is_ok_and(|i| i == out) {
-                bail!(
-                    "{}: the output file is one of the scene's input files",
-                    output.display()
-                );
-            }
-        }
-    }
-    check_writable(output)
-}
-
-/// Refuses, before rendering, a path that is a folder or whose folder cannot be written:
-/// creates and removes a probe file next to it.
-fn check_writable(path: &Path) -> Result<()> {
-    if path.is_dir() {
-        bail!("{}: is a folder, not a file", path.display());
-    }
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    if !dir.is_dir() {
-        bail!(
-            "{}: the folder {} does not exist",
-            path.display(),
-            dir.display()
-        );
-    }
-    let probe = dir.join(format!(".specula-probe.{}.tmp", std::process::id()));
-    match std::fs::File::create(&probe) {
-        Ok(_) => {
-            let _ = std::fs::remove_file(&probe);
-            Ok(())
-        }
-        Err(e) => bail!("{}: cannot write in {}: {e}", path.display(), dir.display()),
-    }
 }
 
 /// A clap parser of one of `all`, by its `name`, listing the names in `--help`.

@@ -1,7 +1,8 @@
 //! The render loop: passes of samples over tiles, which rayon's threads take from one queue;
 //! each tile's paths traced as a wavefront in batches (whole waves of rays per call; packets
-//! on Embree where the rays agree), deterministic per-sample random numbers, interruption at
-//! tile boundaries; and, in [`path`], the shading of one path segment.
+//! on Embree where the rays agree), deterministic per-sample random numbers, interruption
+//! between bounce waves (the interrupted tile pass is dropped whole); and, in [`path`], the
+//! shading of one path segment.
 //!
 //! **Modes.** In RGB mode (what the course framework did) a path carries R, G, B and media are
 //! evaluated at 700, 550, 425 nm. In spectral mode (the default) a path carries four
@@ -92,8 +93,14 @@ pub struct RenderOutput {
     pub samples_total: u64,
 }
 
-/// Controls of a running render: a cancel flag checked at every tile boundary and a progress
-/// callback called with the number of pixel samples of each finished tile pass.
+/// Controls of a running render: a cancel flag checked before every tile and every bounce
+/// wave, and a progress callback called with the number of pixel samples of each finished tile
+/// pass.
+///
+/// A cancelled render stops within one wave of each thread's batch — also where a path never
+/// ends (perfect mirrors all round, an unbounded `max_depth`). The tile passes it stops in
+/// are dropped whole, so that each pixel of the partial image is the mean of the samples of its
+/// completed passes; a render that is not cancelled is unchanged by the checks.
 pub struct RenderControl<'a> {
     pub cancel: &'a AtomicBool,
     pub progress: &'a (dyn Fn(u64) + Sync),
@@ -114,9 +121,9 @@ pub const BATCH_PIXELS: usize = 32;
 /// The most samples per pixel a pass may have ([`PASS_SPP`] rounded up to a multiple of 4).
 const MAX_PASS_SPP: usize = (PASS_SPP as usize).div_ceil(4) * 4;
 
-/// Samples per pixel rendered in one pass over the image. Interrupts take effect at the next
-/// tile of a pass, so this bounds how long a Ctrl-C waits; every pixel sample keeps its own
-/// random numbers, so the pass size does not change the image.
+/// Samples per pixel rendered in one pass over the image: what an interrupt loses of the tiles
+/// in flight. Every pixel sample keeps its own random numbers, so the pass size does not change
+/// the image.
 pub const PASS_SPP: u32 = 8;
 
 /// The RGB mode's wavelengths for the lanes R, G, B (the course framework's), lane 3 unused.
@@ -449,6 +456,7 @@ pub fn render<T: Traverse>(
     };
     let ctx = Context {
         scene,
+        cancel: control.cancel,
         accel,
         settings,
         raygen,
@@ -535,7 +543,16 @@ fn render_pass<T: Traverse>(
                     break;
                 }
                 let t = Instant::now();
-                ctx.render_tile(&mut scratch, tile.x0, tile.y0, samples.clone());
+                if !ctx.render_tile(&mut scratch, tile.x0, tile.y0, samples.clone()) {
+                    // Stopped between two waves: the pass's samples of this tile are not all
+                    // traced, and none of them is counted; the rays traced are.
+                    tile.rays.add(&RayCounts {
+                        non_finite: 0,
+                        ..scratch.tile.rays
+                    });
+                    busy += t.elapsed();
+                    break;
+                }
                 tile.merge(&scratch.tile, n);
                 busy += t.elapsed();
                 (control.progress)((scratch.tile.sum.len() as u32 * n) as u64);
@@ -566,6 +583,8 @@ struct Pass {
 /// What every tile of a render shares.
 struct Context<'a, T: Traverse> {
     scene: &'a Scene,
+    /// The render's cancel flag ([`RenderControl::cancel`]), checked before every wave.
+    cancel: &'a AtomicBool,
     accel: &'a T,
     settings: &'a RenderSettings,
     raygen: crate::camera::RayGen,
@@ -643,14 +662,15 @@ impl<T: Traverse> Context<'_, T> {
     }
 
     /// Renders samples `samples` of the tile whose top-left pixel is (x0, y0) into
-    /// `scratch.tile`: its pixels' sums, row-major, and its ray counts.
+    /// `scratch.tile`: its pixels' sums, row-major, and its ray counts. False if the render
+    /// was cancelled before the tile was done (`scratch.tile` is then incomplete).
     fn render_tile(
         &self,
         scratch: &mut Scratch<'_>,
         x0: u32,
         y0: u32,
         samples: std::ops::Range<u32>,
-    ) {
+    ) -> bool {
         let settings = self.settings;
         let w = settings.width;
         let (tw, th) = (TILE.min(w - x0), TILE.min(settings.height - y0));
@@ -672,9 +692,12 @@ impl<T: Traverse> Context<'_, T> {
         pixels.clear();
         pixels.extend((y0..y0 + th).flat_map(|y| (x0..x0 + tw).map(move |x| (x, y))));
         for (c, chunk) in pixels.chunks(BATCH_PIXELS).enumerate() {
-            self.trace_batch(batch, chunk, samples.clone(), strata, &mut tile.rays);
+            if !self.trace_batch(batch, chunk, samples.clone(), strata, &mut tile.rays) {
+                return false;
+            }
             self.add_samples(tile, c * BATCH_PIXELS, batch, spp);
         }
+        true
     }
 
     /// Adds the radiance of the batch's paths to the film of the tile, as linear sRGB: the
@@ -721,7 +744,8 @@ impl<T: Traverse> Context<'_, T> {
 
     /// Traces the paths of `samples` of `pixels` as one wavefront, leaving each path's
     /// radiance (lanes) in `batch.radiance`, pixel-major: path k is sample k % spp of pixel
-    /// k / spp. In spectral mode `batch.samples` holds the paths' wavelengths.
+    /// k / spp. In spectral mode `batch.samples` holds the paths' wavelengths. False if the
+    /// render was cancelled between two waves (the radiance is then incomplete).
     fn trace_batch(
         &self,
         batch: &mut Batch<'_>,
@@ -729,7 +753,7 @@ impl<T: Traverse> Context<'_, T> {
         samples: std::ops::Range<u32>,
         strata: &[(f32, f32, f32)],
         counts: &mut RayCounts,
-    ) {
+    ) -> bool {
         let in_view = self.batch_in_view(pixels);
         if !in_view && !self.air_absorbs {
             // Every camera ray escapes (and its path ends there): only the directions are
@@ -739,12 +763,17 @@ impl<T: Traverse> Context<'_, T> {
             counts.camera += n;
             counts.camera_out_of_view += n;
             self.add_camera_escapes(batch);
-            return;
+            return true;
         }
         self.start_paths(batch, pixels, samples, strata, Start::Tracing);
         counts.camera += batch.rays.len() as u64;
         let mut camera = true;
         while !batch.wave.is_empty() {
+            // A wave can be the thousandth bounce of a path between mirrors, with no end in
+            // sight: an interrupt must not wait for the batch.
+            if self.cancel.load(Ordering::Relaxed) {
+                return false;
+            }
             let len = batch.wave.len();
             if batch.hits.len() < len {
                 // Split paths: a wave may hold more rays than the batch has paths.
@@ -773,6 +802,7 @@ impl<T: Traverse> Context<'_, T> {
             batch.reflected_rays.clear();
         }
         self.add_escapes(batch);
+        true
     }
 
     /// Whether the camera rays of `pixels` may meet a shape of the scene (see

@@ -3,7 +3,7 @@
 
 use crate::error::{Error, Result};
 use glam::{Mat4, Vec3};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// A triangle mesh in world space.
 #[derive(Debug, Clone, Default)]
@@ -52,6 +52,8 @@ pub struct LoadedMesh {
     pub indices: Vec<[u32; 3]>,
     pub triangle_materials: Vec<Option<usize>>,
     pub materials: Vec<MtlMaterial>,
+    /// The files read besides the mesh file itself: its MTL libraries.
+    pub sources: Vec<PathBuf>,
 }
 
 /// Loads a mesh by extension: `.obj` (with its MTL libraries) or `.off`.
@@ -118,8 +120,10 @@ pub fn load_obj(path: &Path) -> Result<LoadedMesh> {
         ..Default::default()
     };
     let mtl_error: std::cell::RefCell<Option<Error>> = std::cell::RefCell::new(None);
+    let sources: std::cell::RefCell<Vec<PathBuf>> = std::cell::RefCell::new(Vec::new());
     let (models, materials) = tobj::load_obj_buf(&mut text.as_bytes(), &opts, |mtl_path| {
         let full = dir.join(mtl_path);
+        sources.borrow_mut().push(full.clone());
         match load_mtl_tobj(&full) {
             Ok(m) => Ok(m),
             Err(e) => {
@@ -137,6 +141,7 @@ pub fn load_obj(path: &Path) -> Result<LoadedMesh> {
 
     let mut mesh = LoadedMesh {
         materials: materials.into_iter().map(mtl_from_tobj).collect(),
+        sources: sources.into_inner(),
         ..Default::default()
     };
     let mut all_have_normals = true;

@@ -218,7 +218,9 @@ pub struct Scene {
     pub unit_m: f64,
     /// Non-fatal findings while building (e.g. unmatched material names).
     pub warnings: Vec<String>,
-    /// Every input file the scene read (for the output-overwrites-input check).
+    /// Every input file the scene read — the scene file, its meshes and their MTL libraries,
+    /// its MPML file and its environment map — which no output may replace
+    /// ([`crate::film::output::check_outputs`]).
     pub inputs: Vec<PathBuf>,
 }
 
@@ -345,6 +347,7 @@ impl Scene {
             let mesh_path = base_dir.join(&spec.path);
             let mut loaded = mesh::load_mesh(&mesh_path)?;
             inputs.push(mesh_path.clone());
+            inputs.append(&mut loaded.sources);
             if let Some(size) = spec.fit {
                 if !(size.is_finite() && size > 0.0) {
                     return Err(err(format!("mesh {}: fit must be positive", spec.path)));
@@ -453,7 +456,9 @@ impl Scene {
         let mut materials = table.materials;
         let media = resolve_media(&mut materials, &library, library_named, &mut warnings)
             .map_err(|e| err(e.to_string()))?;
-        inputs.push(library.path().to_path_buf());
+        if library_named {
+            inputs.push(library.path().to_path_buf());
+        }
         let bounds = bounds_of(&geometries);
         let f = &file.film;
         let settings = RenderSettings {

@@ -292,6 +292,11 @@ pub fn bench_command(args: &BenchArgs) -> Result<()> {
     }
     specula::film::Format::from_path(&args.chart)?;
     let meshes = load_meshes(args)?;
+    let inputs: Vec<PathBuf> = meshes.iter().flat_map(|m| m.inputs.clone()).collect();
+    let outputs: Vec<&Path> = std::iter::once(args.chart.as_path())
+        .chain(args.table.as_deref())
+        .collect();
+    specula::film::output::check_outputs(&outputs, &inputs)?;
     let config = Config {
         kinds: args.kinds.clone(),
         threads: if args.threads.is_empty() {
@@ -307,7 +312,7 @@ pub fn bench_command(args: &BenchArgs) -> Result<()> {
     let table = report.table();
     print!("{table}");
     if let Some(path) = &args.table {
-        std::fs::write(path, &table).map_err(|e| Error::io(path, e))?;
+        specula::film::write_atomic(path, table.as_bytes())?;
     }
     report.write_chart(&args.chart)?;
     eprintln!("specula bench: chart written to {}", args.chart.display());

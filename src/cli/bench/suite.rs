@@ -40,7 +40,7 @@ use specula::sampling::uniform_sphere;
 pub use specula::stats::median;
 use std::collections::HashMap;
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Rays a thread takes at a time (16 tiles of 16 × 16 camera rays).
@@ -97,6 +97,9 @@ pub struct Mesh {
     pub name: String,
     pub positions: Vec<Vec3>,
     pub indices: Vec<[u32; 3]>,
+    /// The files it was read from: the mesh file and its MTL libraries (none for a mesh made
+    /// in memory). No output may replace them.
+    pub inputs: Vec<PathBuf>,
 }
 
 impl Mesh {
@@ -108,7 +111,12 @@ impl Mesh {
             || path.display().to_string(),
             |s| s.to_string_lossy().into(),
         );
-        Ok(Mesh::new(name, mesh.positions, mesh.indices).subdivided(subdivisions))
+        let mut inputs = vec![path.to_path_buf()];
+        inputs.extend(mesh.sources);
+        Ok(Mesh {
+            inputs,
+            ..Mesh::new(name, mesh.positions, mesh.indices).subdivided(subdivisions)
+        })
     }
 
     pub fn new(name: impl Into<String>, positions: Vec<Vec3>, indices: Vec<[u32; 3]>) -> Mesh {
@@ -116,6 +124,7 @@ impl Mesh {
             name: name.into(),
             positions,
             indices,
+            inputs: Vec::new(),
         }
     }
 
