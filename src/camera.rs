@@ -96,37 +96,74 @@ impl Camera {
         }
     }
 
-    /// Checks that the camera is usable: finite, eye ≠ target, up not parallel to the view
-    /// direction, 0 < fov < 180.
+    /// Checks that the camera is usable: finite, eye ≠ target, up not zero and not parallel to
+    /// the view direction, 0 < fov < 180, and the vectors [`rays`](Self::rays) computes from
+    /// them (in f32) finite. Each error names its own cause: a zero `up`, an eye so far from
+    /// the target that the distance overflows, and an `up` parallel to the view are three
+    /// messages, not one.
     pub fn validate(&self) -> crate::Result<()> {
-        let fwd = self.target - self.origin;
-        if !(self.origin.is_finite() && self.target.is_finite() && self.up.is_finite()) {
-            return Err(crate::Error::invalid(
-                "camera: origin, target and up must be finite",
+        let bad = |msg: String| Err(crate::Error::invalid(format!("camera: {msg}")));
+        for (name, v) in [
+            ("origin", self.origin),
+            ("target", self.target),
+            ("up", self.up),
+        ] {
+            if !v.is_finite() {
+                return bad(format!("{name} {v} is not finite"));
+            }
+        }
+        if self.up == Vec3::ZERO {
+            return bad("up is the zero vector (it gives the image its vertical)".into());
+        }
+        if self.origin == self.target {
+            return bad("origin and target are the same point".into());
+        }
+        // What `rays` computes, checked as it computes it: in f32, the difference or its
+        // squared length can overflow (or underflow) where the f64 distance is unremarkable.
+        let distance = (self.target.as_dvec3() - self.origin.as_dvec3()).length();
+        let forward = (self.target - self.origin).normalize();
+        if !(forward.is_finite() && (forward.length() - 1.0).abs() < 1e-3) {
+            let how = if distance > 1.0 { "far" } else { "close" };
+            return bad(format!(
+                "origin and target are {} apart: too {how} for the viewing direction to be computed in f32",
+                shortest(distance)
             ));
         }
-        if fwd.length_squared() == 0.0 {
-            return Err(crate::Error::invalid(
-                "camera: origin and target are the same point",
-            ));
-        }
-        if fwd
-            .normalize()
-            .cross(self.up.normalize_or_zero())
-            .length_squared()
-            < 1e-12
-        {
-            return Err(crate::Error::invalid(
-                "camera: up is parallel to the viewing direction",
+        // The f32 test (which a very long or very short `up` fails as its squared length
+        // overflows or underflows) decides; f64 tells why.
+        let right = forward.cross(self.up).normalize();
+        let right_ok = right.is_finite() && (right.length() - 1.0).abs() < 1e-3;
+        let parallel = forward.cross(self.up.normalize_or_zero()).length_squared() < 1e-12;
+        if parallel || !right_ok {
+            let up = self.up.as_dvec3();
+            let truly_parallel =
+                forward.as_dvec3().cross(up / up.length()).length_squared() < 1e-12;
+            if truly_parallel || right_ok {
+                return bad(
+                    "up is parallel to the viewing direction (from origin to target)".into(),
+                );
+            }
+            let how = if up.length() > 1.0 { "long" } else { "short" };
+            return bad(format!(
+                "up has length {}: too {how} for the image's axes to be computed in f32 (a unit vector will do)",
+                shortest(up.length())
             ));
         }
         if !(self.fov_deg > 0.0 && self.fov_deg < 180.0) {
-            return Err(crate::Error::invalid(format!(
-                "camera: fov {} is not in (0, 180) degrees",
-                self.fov_deg
-            )));
+            return bad(format!("fov {} is not in (0, 180) degrees", self.fov_deg));
         }
         Ok(())
+    }
+}
+
+/// A length computed in f64 from f32 coordinates, written as the f32 it is close to (`1e38`,
+/// not `9.999999680285692e37`) when there is one.
+fn shortest(x: f64) -> String {
+    let short = x as f32;
+    if short.is_finite() && short != 0.0 {
+        format!("{short:e}")
+    } else {
+        format!("{x:e}")
     }
 }
 

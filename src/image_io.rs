@@ -21,6 +21,20 @@ pub struct HdrImage {
     /// `width` and `height` as f32, for the lookups.
     pub(crate) size: Vec2,
     pub(crate) texels: Vec<[f32; 4]>,
+    /// The negative components the texels had, clamped to zero; `None` if there were none.
+    pub(crate) negative: Option<NegativeTexels>,
+}
+
+/// What clamping negative texel components to zero took away from an image.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NegativeTexels {
+    /// Texels with a negative component.
+    pub count: usize,
+    /// The most negative component.
+    pub most_negative: f32,
+    /// The sum of the negative components' magnitudes over the sum of the positive ones (the
+    /// part of the image's total that clamping changes); infinite if nothing is positive.
+    pub fraction: f64,
 }
 
 impl fmt::Debug for HdrImage {
@@ -61,6 +75,11 @@ impl HdrImage {
     /// a non-finite texel.
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
+        // A folder or a FIFO is named as such whatever its extension; a missing file with an
+        // unknown extension is reported as the latter.
+        if path.exists() {
+            crate::input::check_regular_file(path, "an environment map")?;
+        }
         let format = ImageFileFormat::from_path(path)?;
         let file = File::open(path).map_err(|e| Error::io(path, e))?;
         let reader = BufReader::new(file);
@@ -89,6 +108,11 @@ impl HdrImage {
         self.height
     }
 
+    /// The negative texel components the image was made from (clamped to zero), if any.
+    pub fn negative_texels(&self) -> Option<NegativeTexels> {
+        self.negative
+    }
+
     /// Texel (x, y), row 0 at the top; `None` outside the image.
     pub fn texel(&self, x: usize, y: usize) -> Option<Vec3> {
         (x < self.width && y < self.height)
@@ -115,9 +139,33 @@ impl HdrImage {
             let (x, y) = (i % width, i / width);
             return Err(format!("texel ({x}, {y}) is not finite: {}", texels[i]));
         }
+        let (mut count, mut most_negative, mut below, mut above) = (0, 0.0f32, 0.0f64, 0.0f64);
+        for t in &texels {
+            if t.min_element() < 0.0 {
+                count += 1;
+                most_negative = most_negative.min(t.min_element());
+            }
+            for c in t.to_array() {
+                if c < 0.0 {
+                    below -= c as f64;
+                } else {
+                    above += c as f64;
+                }
+            }
+        }
+        let negative = (count > 0).then(|| NegativeTexels {
+            count,
+            most_negative,
+            fraction: if above > 0.0 {
+                below / above
+            } else {
+                f64::INFINITY
+            },
+        });
         Ok(HdrImage {
             width,
             height,
+            negative,
             size: Vec2::new(width as f32, height as f32),
             texels: texels
                 .into_iter()

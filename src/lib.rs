@@ -44,6 +44,7 @@ pub mod environment;
 pub mod error;
 pub mod film;
 pub mod image_io;
+mod input;
 pub mod integrator;
 pub mod media;
 pub mod optics;

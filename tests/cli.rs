@@ -500,3 +500,178 @@ fn second_interrupt_aborts_without_output() {
     );
     assert!(!dir.join("never.png").exists());
 }
+
+/// Runs `render scene.toml` in `dir` (bvh, 8×8, 1 spp, not quiet) and returns its stderr lines
+/// other than the summary, after checking that it succeeded and wrote the image.
+fn warnings_of_render(dir: &Path) -> Vec<String> {
+    let o = specula(
+        &[
+            "render",
+            "scene.toml",
+            "--accel",
+            "bvh",
+            "--spp",
+            "1",
+            "--size",
+            "8x8",
+            "-o",
+            "out.png",
+        ],
+        dir,
+    );
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(dir.join("out.png").exists(), "{err}");
+    err.lines()
+        .filter(|l| !l.starts_with("specula: out.png "))
+        .map(str::to_string)
+        .collect()
+}
+
+/// Inputs that are suspicious but renderable give one `specula: warning:` line each, naming the
+/// file (and line), and the render goes on; `-q` silences them.
+#[test]
+fn suspicious_inputs_are_warned_about_by_file() {
+    let dir = common::temp_dir("warnings");
+    std::fs::write(dir.join("m.obj"), format!("{TRI_OBJ}l 1 2 3\np 1\np 2\n")).unwrap();
+    exr::prelude::write_rgb_file(dir.join("sky.exr"), 8, 4, |x, y| {
+        if (x, y) == (1, 1) {
+            (-1.0f32, 0.5f32, 0.5f32)
+        } else {
+            (0.5, 0.5, 0.5)
+        }
+    })
+    .unwrap();
+    std::fs::write(
+        dir.join("media.mpml"),
+        "<MPML>\n<Material name=\"glass\"><RefractiveIndex color=\"mono\">1.5 0</RefractiveIndex></Material>\n<Interface name=\"glass_to_wine\" inside=\"wine\" outside=\"glass\"/>\n</MPML>\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("scene.toml"),
+        "[background]\nenvironment = \"sky.exr\"\n[media]\nfile = \"media.mpml\"\n[[mesh]]\npath = \"m.obj\"\nmaterial = \"glass_to_wine\"\n",
+    )
+    .unwrap();
+    let lines = warnings_of_render(&dir);
+    let want = [
+        "specula: warning: m.obj:5: 1 line (`l`) element and 2 point (`p`) elements ignored: they have no surface (only faces are rendered)",
+        "specula: warning: media.mpml:3: interface 'glass_to_wine': inside medium \"wine\" is not defined; using air",
+        "specula: warning: sky.exr: 1 of 32 texels have negative components (down to -1), clamped to 0: that changes the map's total by 2.1 %",
+    ];
+    for w in want {
+        assert_eq!(
+            lines.iter().filter(|l| *l == w).count(),
+            1,
+            "expected once: {w}\nin: {lines:#?}"
+        );
+    }
+    assert_eq!(lines.len(), want.len(), "{lines:#?}");
+    let o = specula(
+        &[
+            "render",
+            "scene.toml",
+            "-q",
+            "--accel",
+            "bvh",
+            "--spp",
+            "1",
+            "--size",
+            "8x8",
+            "-o",
+            "q.png",
+        ],
+        &dir,
+    );
+    assert!(o.status.success() && o.stderr.is_empty(), "{}", stderr(&o));
+}
+
+/// Every kind of input file that is a FIFO (named pipe) is refused at once, naming it: opening
+/// one for reading would block until a writer appears, for ever if none does.
+#[cfg(unix)]
+#[test]
+fn fifo_inputs_are_refused_without_blocking() {
+    let mkfifo = |path: &Path| {
+        let made = Command::new("mkfifo").arg(path).status().unwrap();
+        assert!(made.success(), "mkfifo {}", path.display());
+    };
+    for (kind, scene, fifo, extra, expect) in [
+        (
+            "environment",
+            "[background]\nenvironment = \"sky.exr\"\n",
+            "sky.exr",
+            None,
+            "sky.exr: not a regular file, not an environment map",
+        ),
+        (
+            "scene",
+            "",
+            "scene.toml",
+            None,
+            "scene.toml: not a regular file, not a scene file",
+        ),
+        (
+            "mesh",
+            "[[mesh]]\npath = \"m.obj\"\n",
+            "m.obj",
+            None,
+            "m.obj: not a regular file, not a mesh file",
+        ),
+        (
+            "off",
+            "[[mesh]]\npath = \"m.off\"\n",
+            "m.off",
+            None,
+            "m.off: not a regular file, not a mesh file",
+        ),
+        (
+            "mtl",
+            "[[mesh]]\npath = \"m.obj\"\n",
+            "m.mtl",
+            Some(("m.obj", format!("mtllib m.mtl\n{TRI_OBJ}"))),
+            "m.mtl: not a regular file, not an MTL file",
+        ),
+        (
+            "mpml",
+            "[media]\nfile = \"media.mpml\"\n",
+            "media.mpml",
+            None,
+            "media.mpml: not a regular file, not an MPML file",
+        ),
+    ] {
+        let dir = common::temp_dir(&format!("fifo-{kind}"));
+        if !scene.is_empty() {
+            std::fs::write(dir.join("scene.toml"), scene).unwrap();
+        }
+        if let Some((name, text)) = extra {
+            std::fs::write(dir.join(name), text).unwrap();
+        }
+        mkfifo(&dir.join(fifo));
+        let child = Running(Some(
+            Command::new(env!("CARGO_BIN_EXE_specula"))
+                .args([
+                    "render",
+                    "scene.toml",
+                    "-q",
+                    "--accel",
+                    "bvh",
+                    "--size",
+                    "8x8",
+                    "--spp",
+                    "1",
+                    "-o",
+                    "out.png",
+                ])
+                .current_dir(&dir)
+                .stdout(std::process::Stdio::piped())
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .unwrap(),
+        ));
+        let o = wait_bounded(child, 20);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{kind}: {err}");
+        assert_eq!(err.lines().count(), 1, "{kind}: {err}");
+        assert!(err.contains(expect), "{kind}: expected '{expect}' in {err}");
+        assert!(!dir.join("out.png").exists(), "{kind}");
+    }
+}

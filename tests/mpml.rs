@@ -867,3 +867,80 @@ fn non_utf8_file_is_a_parse_error() {
     let err = MediaLibrary::load(&path).unwrap_err();
     assert!(err.to_string().contains("not UTF-8"), "{err}");
 }
+
+/// An Interface without `inside` is an error at its line (air inside must be written out);
+/// without `outside` it is in air, as a Material's own interface is.
+#[test]
+fn an_interface_needs_an_inside() {
+    let text = "<MPML>\n<Material name=\"glass\"><RefractiveIndex color=\"mono\">1.5 0</RefractiveIndex></Material>\n<Interface name=\"g\" outside=\"glass\"/>\n</MPML>";
+    let msg = MediaLibrary::parse(text, "i.mpml").unwrap_err().to_string();
+    assert_eq!(
+        msg,
+        "i.mpml:3: <Interface name=\"g\">: no `inside` attribute: an interface needs the medium it encloses (inside=\"air\" for air)"
+    );
+    let explicit = text.replace("name=\"g\"", "name=\"g\" inside=\"air\"");
+    let lib = MediaLibrary::parse(&explicit, "i.mpml").unwrap();
+    assert_eq!(lib.interface("g").unwrap().inside, MediumRef::Air);
+    let in_air = text.replace("outside=\"glass\"", "inside=\"glass\"");
+    let lib = MediaLibrary::parse(&in_air, "i.mpml").unwrap();
+    let g = lib.interface("g").unwrap();
+    assert_eq!(
+        (g.inside, g.outside),
+        (MediumRef::Medium(0), MediumRef::Air)
+    );
+}
+
+/// `n` materials, one per three lines, the last one's index malformed when `broken`.
+fn many_materials(n: usize, broken: bool) -> String {
+    let mut text = String::from("<MPML>\n");
+    for i in 0..n {
+        let index = if broken && i + 1 == n {
+            "1.5 x"
+        } else {
+            "1.5 0"
+        };
+        text.push_str(&format!(
+            "  <Material name=\"m{i}\">\n    <RefractiveIndex color=\"mono\">{index}</RefractiveIndex>\n  </Material>\n"
+        ));
+    }
+    text.push_str("</MPML>\n");
+    text
+}
+
+/// The fastest of five parses of `text`, in seconds.
+fn parse_seconds(text: &str) -> f64 {
+    (0..5)
+        .map(|_| {
+            let start = std::time::Instant::now();
+            let lib = MediaLibrary::parse(text, "many.mpml").unwrap();
+            let t = start.elapsed().as_secs_f64();
+            assert!(!lib.media().is_empty());
+            t
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Loading takes time proportional to the number of materials: four times as many take less
+/// than ten times as long (linear: four to six, with the caches; the quadratic line numbering
+/// this guards against made it about sixteen, 10 s for 40 000 materials). Lines stay exact at
+/// the end of a large file.
+#[test]
+fn loading_is_linear_in_the_number_of_materials() {
+    let (small, large) = (many_materials(10_000, false), many_materials(40_000, false));
+    parse_seconds(&small); // warm-up: allocator, caches
+    let (t1, t4) = (parse_seconds(&small), parse_seconds(&large));
+    assert!(
+        t4 < 10.0 * t1,
+        "10 000 materials: {t1:.3} s, 40 000: {t4:.3} s (ratio {:.1})",
+        t4 / t1
+    );
+    let lib = MediaLibrary::parse(&large, "many.mpml").unwrap();
+    assert_eq!(lib.medium("m39999").unwrap().line, Some(3 * 39_999 + 2));
+    let e = MediaLibrary::parse(&many_materials(40_000, true), "many.mpml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with(&format!("many.mpml:{}: ", 3 * 39_999 + 3)),
+        "{e}"
+    );
+}

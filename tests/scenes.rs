@@ -2,7 +2,7 @@
 
 mod common;
 
-use specula::scene::{Scene, Surface};
+use specula::scene::{Geometry, Scene, Surface};
 
 fn build(dir: &std::path::Path, text: &str) -> specula::Result<Scene> {
     let path = dir.join("scene.toml");
@@ -117,5 +117,249 @@ fn shapes_may_use_mpml_names_directly() {
     assert!(
         kinds.contains(&("water", Surface::AbsorbingDielectric)),
         "{kinds:?}"
+    );
+}
+
+/// A scene whose mesh has `n` triangles, each with a material of its own: `m{i}` in the MTL
+/// file and in the MPML file.
+fn many_materials_scene(dir: &std::path::Path, n: usize) -> String {
+    let (mut mtl, mut obj, mut mpml) = (
+        String::new(),
+        format!("mtllib m{n}.mtl\n"),
+        String::from("<MPML>\n"),
+    );
+    for i in 0..n {
+        mtl.push_str(&format!("newmtl m{i}\nillum 4\nNi 1.5\n"));
+        obj.push_str(&format!(
+            "v {i} 0 0\nv {i} 1 0\nv {i} 0 1\nusemtl m{i}\nf -3 -2 -1\n"
+        ));
+        mpml.push_str(&format!(
+            "<Material name=\"m{i}\"><RefractiveIndex color=\"mono\">{} 0</RefractiveIndex></Material>\n",
+            1.0 + (i + 1) as f64 / n as f64
+        ));
+    }
+    mpml.push_str("</MPML>\n");
+    std::fs::write(dir.join(format!("m{n}.mtl")), mtl).unwrap();
+    std::fs::write(dir.join(format!("m{n}.obj")), obj).unwrap();
+    std::fs::write(dir.join(format!("m{n}.mpml")), mpml).unwrap();
+    format!("[media]\nfile = \"m{n}.mpml\"\n[[mesh]]\npath = \"m{n}.obj\"\n")
+}
+
+/// The fastest of five builds of `text`, in seconds.
+fn build_seconds(dir: &std::path::Path, text: &str, n: usize) -> f64 {
+    (0..5)
+        .map(|_| {
+            let start = std::time::Instant::now();
+            let scene = build(dir, text).unwrap();
+            let t = start.elapsed().as_secs_f64();
+            assert_eq!(scene.materials.len(), n);
+            // Each material its own medium inside, air outside.
+            assert_eq!(scene.media.len(), n + 1);
+            t
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// A scene's set-up takes time proportional to its number of materials: four times as many
+/// take less than ten times as long (linear: four to six; quadratic: about sixteen). (Three steps were quadratic: finding each MTL material's
+/// line, finding each used name among the MTL materials, and finding each material's media
+/// among the media so far.)
+#[test]
+fn building_is_linear_in_the_number_of_materials() {
+    let dir = common::temp_dir("many-materials");
+    let (n, small, large) = (
+        5_000,
+        many_materials_scene(&dir, 5_000),
+        many_materials_scene(&dir, 20_000),
+    );
+    build_seconds(&dir, &small, n); // warm-up
+    let (t1, t4) = (
+        build_seconds(&dir, &small, n),
+        build_seconds(&dir, &large, 4 * n),
+    );
+    assert!(
+        t4 < 10.0 * t1,
+        "{n} materials: {t1:.3} s, {}: {t4:.3} s (ratio {:.1})",
+        4 * n,
+        t4 / t1
+    );
+}
+
+/// A `usemtl` name that the OBJ's MTL libraries lack is looked up like every other name: in
+/// the scene's `[[material]]` tables, then in the MPML library; one that nothing defines is an
+/// error at its line (not a silently grey surface), unless the mesh's `material` overrides
+/// every triangle's.
+#[test]
+fn usemtl_names_the_mtl_lacks_are_looked_up_or_refused() {
+    let dir = common::temp_dir("usemtl-undefined");
+    std::fs::write(dir.join("m.mtl"), "newmtl red\nKd 1 0 0\n").unwrap();
+    std::fs::write(
+        dir.join("m.obj"),
+        "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nusemtl red\nf 1 2 3\nusemtl shiny\nf 1 3 2\nusemtl gold\nf 2 1 3\n",
+    )
+    .unwrap();
+    let e = build(&dir, "[[mesh]]\npath = \"m.obj\"\n")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("m.obj:8: usemtl 'shiny': no material of that name in m.mtl, the scene's [[material]] tables or the MPML library")
+            && e.ends_with("; define it, or give the [[mesh]] a `material`"),
+        "{e}"
+    );
+    let scene = build(
+        &dir,
+        "[[material]]\nname = \"shiny\"\nillum = 3\n[[mesh]]\npath = \"m.obj\"\n",
+    )
+    .unwrap();
+    let Geometry::Mesh(mesh) = &scene.geometries[0] else {
+        panic!("a mesh")
+    };
+    let names: Vec<_> = mesh
+        .material_ids
+        .iter()
+        .map(|&i| {
+            let m = &scene.materials[i as usize];
+            (m.name.as_str(), m.surface)
+        })
+        .collect();
+    assert_eq!(
+        names,
+        [
+            ("default", Surface::Diffuse),
+            ("red", Surface::Diffuse),
+            ("shiny", Surface::Mirror),
+            ("gold", Surface::Metal),
+        ],
+        "no material, MTL, scene, MPML"
+    );
+    let scene = build(&dir, "[[mesh]]\npath = \"m.obj\"\nmaterial = \"glass\"\n").unwrap();
+    assert_eq!(scene.materials.len(), 1);
+}
+
+/// An interface the scene uses whose side names a medium the MPML file never defines is air
+/// (as the format says), and the render says so; the library's other such interfaces do not
+/// add to the warnings.
+#[test]
+fn a_used_interface_with_an_undefined_side_is_warned_about() {
+    let dir = common::temp_dir("interface-undefined");
+    std::fs::copy(
+        common::data("media/media-2024.mpml"),
+        dir.join("media.mpml"),
+    )
+    .unwrap();
+    let scene = build(
+        &dir,
+        "[media]\nfile = \"media.mpml\"\n[[sphere]]\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"glass_to_water\"\n",
+    )
+    .unwrap();
+    let undefined: Vec<_> = scene
+        .warnings
+        .iter()
+        .filter(|w| w.contains("is not defined"))
+        .collect();
+    assert_eq!(undefined.len(), 1, "{:?}", scene.warnings);
+    assert!(
+        undefined[0].ends_with(
+            "media.mpml:1347: interface 'glass_to_water': inside medium \"water\" is not defined; using air"
+        ),
+        "{}",
+        undefined[0]
+    );
+    // `air` by name is air, without a word.
+    let scene = build(
+        &dir,
+        "[media]\nfile = \"media.mpml\"\n[[sphere]]\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"PureIce_to_air\"\n",
+    )
+    .unwrap();
+    assert!(
+        scene.warnings.iter().all(|w| !w.contains("is not defined")),
+        "{:?}",
+        scene.warnings
+    );
+}
+
+/// Writes an OpenEXR of `w × h` texels `f(x, y)` (RGB, f32).
+fn write_exr(
+    path: &std::path::Path,
+    w: usize,
+    h: usize,
+    f: impl Fn(usize, usize) -> [f32; 3] + Sync,
+) {
+    exr::prelude::write_rgb_file(path, w, h, |x, y| {
+        let [r, g, b] = f(x, y);
+        (r, g, b)
+    })
+    .unwrap();
+}
+
+/// Environment maps: negative texels are clamped, with a warning when that changes the map by
+/// more than 1 % (an error when nothing positive is left), an angular map must be square, and
+/// a lat-long map not twice as wide as high is warned about.
+#[test]
+fn suspicious_environment_maps_are_reported() {
+    let dir = common::temp_dir("env-suspicious");
+    let scene_of = |file: &str, mapping: &str| {
+        build(
+            &dir,
+            &format!("[background]\nenvironment = \"{file}\"\nmapping = \"{mapping}\"\n"),
+        )
+    };
+    write_exr(&dir.join("some.exr"), 8, 4, |x, y| {
+        if (x, y) == (3, 1) {
+            [-0.25, 0.5, 1.0]
+        } else if (x, y) == (5, 2) {
+            [0.5, -2.0, 1.0]
+        } else {
+            [0.5; 3]
+        }
+    });
+    let scene = scene_of("some.exr", "latlong").unwrap();
+    assert_eq!(scene.warnings.len(), 1, "{:?}", scene.warnings);
+    assert!(
+        scene.warnings[0].ends_with(
+            "some.exr: 2 of 32 texels have negative components (down to -2), clamped to 0: that changes the map's total by 4.7 %"
+        ),
+        "{}",
+        scene.warnings[0]
+    );
+    write_exr(&dir.join("negative.exr"), 8, 4, |x, _| {
+        [-1.0 - x as f32, 0.0, -0.5]
+    });
+    let e = scene_of("negative.exr", "latlong").unwrap_err().to_string();
+    assert!(
+        e.ends_with("negative.exr: every texel is negative or zero: the map would be black (negative radiance is clamped to 0)"),
+        "{e}"
+    );
+    // Slightly negative texels, as resampling leaves them, are not worth a word.
+    write_exr(&dir.join("ringing.exr"), 8, 4, |x, _| {
+        [if x == 2 { -0.001 } else { 0.5 }, 0.5, 0.5]
+    });
+    assert!(scene_of("ringing.exr", "latlong")
+        .unwrap()
+        .warnings
+        .is_empty());
+    // A black map without negative texels is a choice, not an error.
+    write_exr(&dir.join("black.exr"), 8, 4, |_, _| [0.0; 3]);
+    assert!(scene_of("black.exr", "latlong")
+        .unwrap()
+        .warnings
+        .is_empty());
+
+    write_exr(&dir.join("square.exr"), 8, 8, |_, _| [0.5; 3]);
+    assert!(scene_of("square.exr", "angular")
+        .unwrap()
+        .warnings
+        .is_empty());
+    let scene = scene_of("square.exr", "latlong").unwrap();
+    assert_eq!(scene.warnings.len(), 1, "{:?}", scene.warnings);
+    assert!(
+        scene.warnings[0].ends_with("square.exr: a 8x8 lat-long map is not twice as wide as high, so it is stretched over the sphere; a square map is usually an angular light probe (mapping = \"angular\")"),
+        "{}",
+        scene.warnings[0]
+    );
+    let e = scene_of("some.exr", "angular").unwrap_err().to_string();
+    assert!(
+        e.ends_with("some.exr: an angular map must be square (its inscribed disk holds every direction), this one is 8x4"),
+        "{e}"
     );
 }

@@ -266,3 +266,140 @@ fn film_mask_holds_every_ray_that_meets_a_shape() {
     assert!(mask.meets_pixels(w / 2, h / 2, w / 2, h / 2));
     assert!(!mask.meets_pixels(0, 0, 10, 10));
 }
+
+/// Each degenerate camera gets its own message, and every camera `validate` accepts gives
+/// finite rays.
+#[test]
+fn degenerate_cameras_name_their_cause() {
+    let base = Camera {
+        origin: Vec3::new(0.0, 0.0, 5.0),
+        target: Vec3::ZERO,
+        up: Vec3::Y,
+        fov_deg: 40.0,
+    };
+    let cases = [
+        (
+            Camera {
+                up: Vec3::ZERO,
+                ..base
+            },
+            "up is the zero vector",
+        ),
+        (
+            Camera {
+                up: Vec3::new(0.0, f32::NAN, 0.0),
+                ..base
+            },
+            "up [0, NaN, 0] is not finite",
+        ),
+        (
+            Camera {
+                origin: Vec3::new(f32::INFINITY, 0.0, 0.0),
+                ..base
+            },
+            "origin [inf, 0, 0] is not finite",
+        ),
+        (
+            Camera {
+                target: base.origin,
+                ..base
+            },
+            "origin and target are the same point",
+        ),
+        (
+            Camera {
+                origin: Vec3::new(1e38, 0.0, 0.0),
+                ..base
+            },
+            "origin and target are 1e38 apart: too far",
+        ),
+        // The difference itself overflows f32.
+        (
+            Camera {
+                origin: Vec3::new(3e38, 0.0, 0.0),
+                target: Vec3::new(-3e38, 0.0, 0.0),
+                ..base
+            },
+            "apart: too far",
+        ),
+        (
+            Camera {
+                origin: Vec3::new(0.0, 0.0, 1e-30),
+                ..base
+            },
+            "origin and target are 1e-30 apart: too close",
+        ),
+        (
+            Camera {
+                up: Vec3::new(0.0, 1e30, 0.0),
+                ..base
+            },
+            "up has length 1e30: too long",
+        ),
+        (
+            Camera {
+                up: Vec3::new(0.0, 1e-30, 0.0),
+                ..base
+            },
+            "up has length 1e-30: too short",
+        ),
+        (
+            Camera {
+                up: Vec3::new(0.0, 0.0, -3.0),
+                ..base
+            },
+            "up is parallel to the viewing direction",
+        ),
+        (
+            Camera {
+                fov_deg: 0.0,
+                ..base
+            },
+            "fov 0 is not in (0, 180)",
+        ),
+        (
+            Camera {
+                fov_deg: f32::NAN,
+                ..base
+            },
+            "fov NaN is not in (0, 180)",
+        ),
+        (
+            Camera {
+                fov_deg: 180.0,
+                ..base
+            },
+            "fov 180 is not in (0, 180)",
+        ),
+    ];
+    for (cam, want) in cases {
+        let e = cam.validate().unwrap_err().to_string();
+        assert!(e.starts_with("camera: "), "{e}");
+        assert!(e.contains(want), "{cam:?}: expected '{want}' in '{e}'");
+    }
+    // Far, close, long and short, but within what f32 computes: accepted, with finite rays.
+    for cam in [
+        Camera {
+            origin: Vec3::new(1e18, 0.0, 0.0),
+            ..base
+        },
+        Camera {
+            origin: Vec3::new(0.0, 0.0, 1e-15),
+            ..base
+        },
+        Camera {
+            up: Vec3::new(0.0, 1e15, 0.0),
+            ..base
+        },
+        Camera {
+            up: Vec3::new(0.0, 1e-15, 0.0),
+            ..base
+        },
+    ] {
+        assert!(cam.validate().is_ok(), "{cam:?}: {:?}", cam.validate());
+        let g = cam.rays(8, 8);
+        for (x, y) in [(0.0, 0.0), (4.0, 4.0), (8.0, 8.0)] {
+            assert!(g.ray(x, y).dir.is_finite(), "{cam:?}");
+        }
+    }
+}

@@ -276,7 +276,29 @@ impl Environment {
 
     /// Loads the image named by `settings` and builds the environment.
     pub fn load(settings: &EnvSettings) -> Result<Self> {
-        let image = HdrImage::load(&settings.path)?;
+        let path = &settings.path;
+        let image = HdrImage::load(path)?;
+        let (w, h) = (image.width(), image.height());
+        // The probe is the disk inscribed in the image: in a non-square one it is an ellipse,
+        // and directions land on the wrong texels.
+        if settings.mapping == Mapping::Angular && w != h {
+            return Err(Error::parse(
+                path,
+                None,
+                format!("an angular map must be square (its inscribed disk holds every direction), this one is {w}x{h}"),
+            ));
+        }
+        // Clamped to zero, a map of negative texels would light the scene with black.
+        if image
+            .negative_texels()
+            .is_some_and(|n| n.fraction.is_infinite())
+        {
+            return Err(Error::parse(
+                path,
+                None,
+                "every texel is negative or zero: the map would be black (negative radiance is clamped to 0)",
+            ));
+        }
         Self::from_image(
             image,
             settings.mapping,

@@ -22,8 +22,9 @@
 //! * RGB reduction ([`Medium::ior_rgb`], [`Medium::sigma_a_rgb`]): the spectrum evaluated at
 //!   700/550/425 nm, the course's representative wavelengths; no weighting with colour-matching
 //!   functions (a defect of the original loaders for spectral data).
-//! * Missing data: index 1 + 0i, σs = 0, g = 0. An interface side that is absent or names an
-//!   undefined medium is air (n = 1); a warning is recorded unless the name is `air`.
+//! * Missing data: index 1 + 0i, σs = 0, g = 0. An interface's `outside` that is absent, or a
+//!   side that names an undefined medium, is air (n = 1); a warning is recorded unless the name
+//!   is `air`. An `inside` that is absent is an error.
 //!
 //! # MPML rules (strict reading of `FORMAT.md`)
 //!
@@ -50,8 +51,8 @@
 //!   rounded to 0.01 eV), so that no resampling is needed.
 //! * Names are exact and case-sensitive and share one namespace: two Materials, two Interfaces
 //!   or a Material and an Interface with the same name are an error. An Interface whose inside
-//!   and outside are the same (or both absent), or whose side names an interface (itself or
-//!   another), is an error.
+//!   and outside are the same (or both absent), that has no inside, or whose side names an
+//!   interface (itself or another), is an error.
 //! * Errors read `file:line: <Material name="gold">/<RefractiveIndex>: message`.
 
 mod library;

@@ -7,6 +7,7 @@ use super::library::{Entry, Interface, MediaLibrary, Medium, MediumRef, Scatteri
 use super::spectrum::{
     ColorKind, ComplexSpectrum, Spectrum, WavelengthUnit, RGB_WAVELENGTHS_NM, XYZ_WAVELENGTHS_NM,
 };
+use crate::input::LineIndex;
 use crate::{Error, Result};
 use roxmltree::{Document, Node, NodeType, ParsingOptions};
 use std::collections::HashMap;
@@ -33,18 +34,7 @@ impl MediaLibrary {
     /// malformed content gives [`Error::Parse`] naming the file, line and element.
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        // A device or FIFO would be read until memory runs out, or block forever.
-        let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
-        if !meta.is_file() {
-            return Err(Error::parse(
-                path,
-                None,
-                "not a regular file, not an MPML file",
-            ));
-        }
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-        let text = String::from_utf8(bytes)
-            .map_err(|e| Error::parse(path, None, format!("not UTF-8 text: {e}")))?;
+        let text = crate::input::read_text(path, "an MPML file")?;
         Self::parse(&text, path)
     }
 
@@ -77,7 +67,11 @@ pub(crate) fn parse_library(text: &str, file: &Path) -> Result<MediaLibrary> {
             format!("malformed XML: {e}"),
         )
     })?;
-    let reader = Reader { doc: &doc, file };
+    let reader = Reader {
+        doc: &doc,
+        file,
+        lines: LineIndex::new(text),
+    };
     reader.library()
 }
 
@@ -92,6 +86,10 @@ struct RawInterface<'a, 'i> {
 struct Reader<'a, 'i> {
     doc: &'a Document<'i>,
     file: &'a Path,
+    /// Line numbers of byte offsets. (`Document::text_pos_at` counts the lines from the start
+    /// of the text at every call; as every `Material` asks for its line, a file of n materials
+    /// would take time quadratic in n.)
+    lines: LineIndex,
 }
 
 impl<'a, 'i> Reader<'a, 'i> {
@@ -103,7 +101,7 @@ impl<'a, 'i> Reader<'a, 'i> {
     }
 
     fn line_at(&self, byte: usize) -> usize {
-        self.doc.text_pos_at(byte).row as usize
+        self.lines.line(byte)
     }
 
     /// `<Material name="gold">/<RefractiveIndex>`: the element and its ancestors below `MPML`.
@@ -385,9 +383,10 @@ impl<'a, 'i> Reader<'a, 'i> {
         })
     }
 
-    /// Looks up both sides. Errors: both sides the same (including both absent), a side
-    /// naming this interface or another interface. An undefined name is air (with a warning
-    /// unless the name is `air`).
+    /// Looks up both sides. Errors: both sides the same (including both absent), no `inside`,
+    /// a side naming this interface or another interface. An undefined name is air (with a
+    /// warning unless the name is `air`), and so is an absent `outside` (the surroundings, as
+    /// for the interface a `Material` implies).
     fn resolve_interface(
         &self,
         raw: &RawInterface,
@@ -401,6 +400,14 @@ impl<'a, 'i> Reader<'a, 'i> {
                     .to_string(),
             };
             return Err(self.error(raw.node, msg));
+        }
+        // The inside is what an interface is about (the wine in the glass); air inside is
+        // rare enough to be written out, and a default of air hides a forgotten attribute.
+        if raw.inside.is_none() {
+            return Err(self.error(
+                raw.node,
+                "no `inside` attribute: an interface needs the medium it encloses (inside=\"air\" for air)",
+            ));
         }
         let side =
             |which: &str, name: &Option<String>, warnings: &mut Vec<String>| -> Result<MediumRef> {

@@ -37,9 +37,11 @@ pub struct SceneFile {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CameraSpec {
+    #[serde(default, deserialize_with = "opt_vec3")]
     pub origin: Option<[f32; 3]>,
+    #[serde(default, deserialize_with = "opt_vec3")]
     pub target: Option<[f32; 3]>,
-    #[serde(default = "default_up")]
+    #[serde(default = "default_up", deserialize_with = "vec3")]
     pub up: [f32; 3],
     /// Vertical field of view in degrees.
     #[serde(default = "default_fov")]
@@ -148,7 +150,7 @@ fn default_true() -> bool {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BackgroundSpec {
-    #[serde(default = "default_background")]
+    #[serde(default = "default_background", deserialize_with = "vec3")]
     pub color: [f32; 3],
     /// An environment map (`.exr` or `.hdr`), relative to the scene file.
     pub environment: Option<String>,
@@ -211,8 +213,10 @@ fn default_unit() -> f64 {
 #[serde(deny_unknown_fields)]
 pub struct SunSpec {
     /// Direction towards the light (need not be normalised).
+    #[serde(deserialize_with = "vec3")]
     pub direction: [f32; 3],
     /// Irradiance on a surface facing the light, RGB.
+    #[serde(deserialize_with = "vec3")]
     pub irradiance: [f32; 3],
 }
 
@@ -223,8 +227,11 @@ pub struct MaterialSpec {
     pub name: String,
     #[serde(default = "default_illum")]
     pub illum: u8,
+    #[serde(default, deserialize_with = "opt_vec3")]
     pub kd: Option<[f32; 3]>,
+    #[serde(default, deserialize_with = "opt_vec3")]
     pub ks: Option<[f32; 3]>,
+    #[serde(default, deserialize_with = "opt_vec3")]
     pub ke: Option<[f32; 3]>,
     pub ni: Option<f32>,
     pub d: Option<f32>,
@@ -237,11 +244,40 @@ fn default_illum() -> u8 {
 }
 
 /// A scale given as one number or per axis.
-#[derive(Debug, Clone, Copy, Deserialize)]
-#[serde(untagged)]
+#[derive(Debug, Clone, Copy)]
 pub enum Scale {
     Uniform(f32),
     PerAxis([f32; 3]),
+}
+
+/// By hand rather than `untagged`, whose error ("did not match any variant") would not say
+/// that an array has the wrong length.
+impl<'de> Deserialize<'de> for Scale {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Scale, D::Error> {
+        struct NumberOrThree;
+        impl<'de> serde::de::Visitor<'de> for NumberOrThree {
+            type Value = Scale;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number or an array of length 3")
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> std::result::Result<Scale, E> {
+                Ok(Scale::Uniform(v as f32))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> std::result::Result<Scale, E> {
+                Ok(Scale::Uniform(v as f32))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> std::result::Result<Scale, E> {
+                Ok(Scale::Uniform(v as f32))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                seq: A,
+            ) -> std::result::Result<Scale, A::Error> {
+                three(seq).map(Scale::PerAxis)
+            }
+        }
+        d.deserialize_any(NumberOrThree)
+    }
 }
 
 impl Default for Scale {
@@ -258,10 +294,10 @@ pub struct MeshSpec {
     pub path: String,
     /// Material for every triangle, by name (scene, MTL or MPML).
     pub material: Option<String>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "vec3")]
     pub translate: [f32; 3],
     /// Rotation about X, then Y, then Z, in degrees.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "vec3")]
     pub rotate: [f32; 3],
     #[serde(default)]
     pub scale: Scale,
@@ -276,6 +312,7 @@ pub struct MeshSpec {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SphereSpec {
+    #[serde(deserialize_with = "vec3")]
     pub center: [f32; 3],
     pub radius: f32,
     pub material: String,
@@ -286,10 +323,57 @@ pub struct SphereSpec {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct QuadSpec {
+    #[serde(deserialize_with = "vec3")]
     pub corner: [f32; 3],
+    #[serde(deserialize_with = "vec3")]
     pub edge1: [f32; 3],
+    #[serde(deserialize_with = "vec3")]
     pub edge2: [f32; 3],
     pub material: String,
+}
+
+/// A vector of exactly three numbers. serde's own `[f32; 3]` stops after three elements, and
+/// the TOML reader does not check that the array ends there, so `[1, 2, 3, 4]` would pass
+/// with its fourth number dropped. The error is raised while the array is read, so the TOML
+/// reader gives it the array's line.
+fn vec3<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<[f32; 3], D::Error> {
+    struct Three;
+    impl<'de> serde::de::Visitor<'de> for Three {
+        type Value = [f32; 3];
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("an array of length 3")
+        }
+        fn visit_seq<A: serde::de::SeqAccess<'de>>(
+            self,
+            seq: A,
+        ) -> std::result::Result<[f32; 3], A::Error> {
+            three(seq)
+        }
+    }
+    d.deserialize_seq(Three)
+}
+
+/// The elements of an array that must have three numbers, all of them read (and counted).
+fn three<'de, A: serde::de::SeqAccess<'de>>(mut seq: A) -> std::result::Result<[f32; 3], A::Error> {
+    let mut v = [0.0; 3];
+    let mut n = 0;
+    while let Some(x) = seq.next_element::<f32>()? {
+        if let Some(slot) = v.get_mut(n) {
+            *slot = x;
+        }
+        n += 1;
+    }
+    if n != 3 {
+        return Err(serde::de::Error::invalid_length(n, &"an array of length 3"));
+    }
+    Ok(v)
+}
+
+/// [`vec3`] for an optional key (with `#[serde(default)]`: absent is `None`).
+fn opt_vec3<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<Option<[f32; 3]>, D::Error> {
+    vec3(d).map(Some)
 }
 
 impl SceneFile {
@@ -306,9 +390,7 @@ impl SceneFile {
 
     /// Reads and parses a scene file.
     pub fn load(path: &Path) -> Result<SceneFile> {
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-        let text =
-            String::from_utf8(bytes).map_err(|_| Error::parse(path, None, "not UTF-8 text"))?;
+        let text = crate::input::read_text(path, "a scene file")?;
         Self::parse(&text, path)
     }
 }
@@ -333,6 +415,70 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.starts_with("s.toml:3:"), "{e}");
+    }
+
+    /// Every vector key takes exactly three numbers, with the line of the array in the error.
+    #[test]
+    fn vectors_of_the_wrong_length_name_the_line() {
+        for (table, key) in [
+            ("[background]", "color"),
+            ("[camera]", "origin"),
+            ("[camera]", "target"),
+            ("[camera]", "up"),
+            ("[sun]\nirradiance = [1, 1, 1]", "direction"),
+            ("[sun]\ndirection = [1, 1, 1]", "irradiance"),
+            ("[[material]]\nname = \"m\"", "kd"),
+            ("[[material]]\nname = \"m\"", "ks"),
+            ("[[material]]\nname = \"m\"", "ke"),
+            ("[[mesh]]\npath = \"m.obj\"", "translate"),
+            ("[[mesh]]\npath = \"m.obj\"", "rotate"),
+            ("[[mesh]]\npath = \"m.obj\"", "scale"),
+            ("[[sphere]]\nradius = 1\nmaterial = \"m\"", "center"),
+            (
+                "[[quad]]\nedge1 = [1, 0, 0]\nedge2 = [0, 1, 0]\nmaterial = \"m\"",
+                "corner",
+            ),
+            (
+                "[[quad]]\ncorner = [1, 0, 0]\nedge2 = [0, 1, 0]\nmaterial = \"m\"",
+                "edge1",
+            ),
+        ] {
+            let line = table.lines().count() + 2;
+            for (value, n) in [("[1, 2, 3, 4]", 4), ("[1, 2]", 2), ("[]", 0)] {
+                let text = format!("{table}\n\n{key} = {value}\n");
+                let e = SceneFile::parse(&text, Path::new("s.toml"))
+                    .unwrap_err()
+                    .to_string();
+                assert!(
+                    e.starts_with(&format!(
+                        "s.toml:{line}: invalid scene: invalid length {n}, expected an array of length 3"
+                    )),
+                    "{key} = {value}: {e}"
+                );
+            }
+            let ok = format!("{table}\n{key} = [1, 2, 3]\n");
+            assert!(SceneFile::parse(&ok, Path::new("s.toml")).is_ok(), "{ok}");
+        }
+        let s = SceneFile::parse(
+            "[[mesh]]\npath = \"a\"\nscale = 2\n[[mesh]]\npath = \"b\"\nscale = 0.5\n[[mesh]]\npath = \"c\"\nscale = [1, 2, 3]\n",
+            Path::new("s.toml"),
+        )
+        .unwrap();
+        let scales: Vec<_> = s.meshes.iter().map(|m| format!("{:?}", m.scale)).collect();
+        assert_eq!(
+            scales,
+            ["Uniform(2.0)", "Uniform(0.5)", "PerAxis([1.0, 2.0, 3.0])"]
+        );
+        let e = SceneFile::parse(
+            "[[mesh]]\npath = \"a\"\nscale = \"big\"\n",
+            Path::new("s.toml"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("expected a number or an array of length 3"),
+            "{e}"
+        );
     }
 
     #[test]

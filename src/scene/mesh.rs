@@ -2,6 +2,7 @@
 //! transforms.
 
 use crate::error::{Error, Result};
+use crate::input::check_regular_file;
 use glam::{Mat4, Vec3};
 use std::path::Path;
 
@@ -52,10 +53,37 @@ pub struct LoadedMesh {
     pub indices: Vec<[u32; 3]>,
     pub triangle_materials: Vec<Option<usize>>,
     pub materials: Vec<MtlMaterial>,
+    /// The materials that `usemtl` statements followed by faces name but that no MTL library
+    /// read before them defines (`tobj` gives those faces no material), for the scene to look
+    /// up among its own materials and in the MPML library, as it looks up every name.
+    pub undefined_materials: Vec<UndefinedMaterial>,
+    /// Per triangle, the index into `undefined_materials` of its material where it has one
+    /// (its `triangle_materials` entry is then `None`); empty when `undefined_materials` is.
+    pub triangle_undefined: Vec<Option<u32>>,
+    /// Non-fatal findings, each naming the file (and line): ignored line and point elements.
+    pub warnings: Vec<String>,
+}
+
+/// A material that `usemtl` statements name but the OBJ's MTL libraries do not define.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UndefinedMaterial {
+    pub name: String,
+    /// 1-based line of the first such `usemtl` of this name.
+    pub line: usize,
+    /// The `mtllib` files the OBJ names (empty: it names none).
+    pub libraries: Vec<String>,
+    /// The library that defines it after all, with a `mtllib` line after the `usemtl`
+    /// (`tobj` reads a library where its `mtllib` is).
+    pub defined_later_in: Option<String>,
 }
 
 /// Loads a mesh by extension: `.obj` (with its MTL libraries) or `.off`.
 pub fn load_mesh(path: &Path) -> Result<LoadedMesh> {
+    // A folder or a FIFO is named as such whatever its extension (an empty `path` in a scene
+    // is its folder); a missing file with an unknown extension is reported as the latter.
+    if path.exists() {
+        check_regular_file(path, "a mesh file")?;
+    }
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
@@ -78,39 +106,53 @@ pub fn load_mesh(path: &Path) -> Result<LoadedMesh> {
 }
 
 fn read_text(path: &Path) -> Result<String> {
-    // A device or FIFO (a mesh symlinked to /dev/zero, say) would be read until memory runs
-    // out, or block forever.
-    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
-    if !meta.is_file() {
-        let what = if meta.is_dir() {
-            "a folder"
-        } else {
-            "not a regular file"
-        };
-        return Err(Error::parse(path, None, format!("{what}, not a mesh file")));
-    }
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    String::from_utf8(bytes).map_err(|e| Error::parse(path, None, format!("not UTF-8 text: {e}")))
+    crate::input::read_text(path, "a mesh file")
 }
 
 /// Loads a Wavefront OBJ file (triangulated) and the MTL libraries it names (relative to the
 /// OBJ's folder). Errors name the OBJ or MTL file, and the line where it can be found.
 pub fn load_obj(path: &Path) -> Result<LoadedMesh> {
-    let text = read_text(path)?;
+    let original = read_text(path)?;
     // `tobj` accepts non-finite coordinates; report them at their own line.
-    if let Some((line, msg)) = first_non_finite(&text) {
+    if let Some((line, msg)) = first_non_finite(&original) {
         return Err(Error::parse(path, Some(line), msg));
     }
     // Faces are checked before `tobj` sees them: it turns a face of 2 vertices into a
     // degenerate triangle, silently drops texture and normal indices out of range, and
     // overflows (`vt * 2`, `vn * 3`: a panic in debug builds) on huge ones.
-    if let Some((line, msg)) = first_bad_face(&text) {
+    if let Some((line, msg)) = first_bad_face(&original) {
         return Err(Error::parse(
             path,
             Some(line),
             format!("invalid OBJ: {msg}"),
         ));
     }
+    let mut warnings = Vec::new();
+    // `tobj` reads a polyline `l` as a face (a triangle fan, degenerate for two points), and
+    // ignores points `p`: neither has a surface, so both are left out, and said so.
+    let elements = count_elements(&original);
+    let text = match elements.first_line_or_point {
+        None => std::borrow::Cow::Borrowed(original.as_str()),
+        Some(line) if elements.faces == 0 => {
+            return Err(Error::parse(
+                path,
+                Some(line),
+                format!(
+                    "the file has no faces (`f`), only {}, which have no surface to render",
+                    elements.lines_and_points()
+                ),
+            ));
+        }
+        Some(line) => {
+            warnings.push(format!(
+                "{}:{line}: {} ignored: they have no surface (only faces are rendered)",
+                path.display(),
+                elements.lines_and_points()
+            ));
+            std::borrow::Cow::Owned(without_polylines(&original))
+        }
+    };
+    let text = text.as_ref();
     let dir = path.parent().unwrap_or(Path::new("."));
     let opts = tobj::LoadOptions {
         triangulate: true,
@@ -118,27 +160,38 @@ pub fn load_obj(path: &Path) -> Result<LoadedMesh> {
         ..Default::default()
     };
     let mtl_error: std::cell::RefCell<Option<Error>> = std::cell::RefCell::new(None);
+    // The material names of each library, in the order `tobj` reads them.
+    let library_names: std::cell::RefCell<Vec<Vec<String>>> = Default::default();
+    let mtl_warnings: std::cell::RefCell<Vec<String>> = Default::default();
     let (models, materials) = tobj::load_obj_buf(&mut text.as_bytes(), &opts, |mtl_path| {
         let full = dir.join(mtl_path);
         match load_mtl_tobj(&full) {
-            Ok(m) => Ok(m),
+            Ok((m, warning)) => {
+                mtl_warnings.borrow_mut().extend(warning);
+                let names = m.0.iter().map(|m| m.name.clone()).collect();
+                library_names.borrow_mut().push(names);
+                Ok(m)
+            }
             Err(e) => {
                 mtl_error.borrow_mut().get_or_insert(e);
                 Err(tobj::LoadError::MaterialParseError)
             }
         }
     })
-    .map_err(|e| obj_error(path, &text, e))?;
+    .map_err(|e| obj_error(path, text, e))?;
     let materials = match (materials, mtl_error.into_inner()) {
         (_, Some(e)) => return Err(e),
         (Ok(m), None) => m,
         (Err(e), None) => return Err(Error::parse(path, None, format!("material library: {e}"))),
     };
 
+    warnings.extend(mtl_warnings.into_inner());
     let mut mesh = LoadedMesh {
         materials: materials.into_iter().map(mtl_from_tobj).collect(),
+        warnings,
         ..Default::default()
     };
+    let (undefined, face_undefined) = undefined_materials(text, &library_names.into_inner());
     let mut all_have_normals = true;
     for model in &models {
         let m = &model.mesh;
@@ -171,6 +224,32 @@ pub fn load_obj(path: &Path) -> Result<LoadedMesh> {
     if !all_have_normals {
         mesh.normals.clear();
     }
+    if !undefined.is_empty() {
+        // `tobj` keeps the faces in file order and fans a face of n vertices into n − 2
+        // triangles.
+        let per_triangle: Vec<Option<u32>> = face_undefined
+            .iter()
+            .flat_map(|&(n, u)| std::iter::repeat_n(u, n.saturating_sub(2)))
+            .collect();
+        let consistent = per_triangle.len() == mesh.triangle_materials.len()
+            && per_triangle
+                .iter()
+                .zip(&mesh.triangle_materials)
+                .all(|(u, m)| u.is_none() || m.is_none());
+        if !consistent {
+            let u = &undefined[0];
+            return Err(Error::parse(
+                path,
+                Some(u.line),
+                format!(
+                    "usemtl '{}': no such material in the MTL libraries, and its faces could not be told apart from the others",
+                    u.name
+                ),
+            ));
+        }
+        mesh.undefined_materials = undefined;
+        mesh.triangle_undefined = per_triangle;
+    }
     // Checked on the text above; this guards against a `tobj` that parses differently.
     if mesh.positions.iter().any(|p| !p.is_finite()) || mesh.normals.iter().any(|n| !n.is_finite())
     {
@@ -199,6 +278,136 @@ fn first_non_finite(text: &str) -> Option<(usize, String)> {
         }
     }
     None
+}
+
+/// How many faces, polylines and points an OBJ text has, and the line of the first polyline or
+/// point.
+struct ElementCount {
+    faces: usize,
+    lines: usize,
+    points: usize,
+    first_line_or_point: Option<usize>,
+}
+
+impl ElementCount {
+    /// "2 line (`l`) and 1 point (`p`) elements", leaving out a kind that is absent.
+    fn lines_and_points(&self) -> String {
+        let part = |n: usize, what: &str| match n {
+            0 => None,
+            1 => Some(format!("1 {what} element")),
+            n => Some(format!("{n} {what} elements")),
+        };
+        [
+            part(self.lines, "line (`l`)"),
+            part(self.points, "point (`p`)"),
+        ]
+        .into_iter()
+        .flatten()
+        .collect::<Vec<_>>()
+        .join(" and ")
+    }
+}
+
+fn count_elements(text: &str) -> ElementCount {
+    let mut count = ElementCount {
+        faces: 0,
+        lines: 0,
+        points: 0,
+        first_line_or_point: None,
+    };
+    for (i, l) in text.lines().enumerate() {
+        match l.split_whitespace().next() {
+            Some("f") => count.faces += 1,
+            Some("l") => count.lines += 1,
+            Some("p") => count.points += 1,
+            _ => continue,
+        }
+        if count.lines + count.points == 1 {
+            count.first_line_or_point.get_or_insert(i + 1);
+        }
+    }
+    count
+}
+
+/// The OBJ text with every `l` statement blanked, so that line numbers stay those of the file.
+fn without_polylines(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for piece in text.split_inclusive('\n') {
+        if piece.split_whitespace().next() == Some("l") {
+            out.extend(piece.matches(['\r', '\n']));
+        } else {
+            out.push_str(piece);
+        }
+    }
+    out
+}
+
+/// The materials that `usemtl` statements name where no MTL library read before them defines
+/// them and a face follows (the faces `tobj` leaves without a material), and per face line in
+/// file order its number of vertices and the index of such a material in the list.
+/// `libraries` holds the material names of each `mtllib` in the order of those lines (`tobj`
+/// reads a library where its `mtllib` is). Names are read as `tobj` reads them: the rest of
+/// the line after the first space, trimmed.
+fn undefined_materials(
+    text: &str,
+    libraries: &[Vec<String>],
+) -> (Vec<UndefinedMaterial>, Vec<(usize, Option<u32>)>) {
+    let rest = |l: &str| l.split_once(' ').map_or("", |(_, r)| r.trim()).to_string();
+    let mut defined: std::collections::HashSet<&str> = std::collections::HashSet::new();
+    let mut library_names = Vec::new();
+    let mut undefined: Vec<UndefinedMaterial> = Vec::new();
+    let mut index: std::collections::HashMap<String, u32> = std::collections::HashMap::new();
+    // The undefined name in effect: the name, its `usemtl` line and, once a face uses it, its
+    // index in `undefined`.
+    let mut current: Option<(String, usize, Option<u32>)> = None;
+    let mut faces = Vec::new();
+    for (i, l) in text.lines().enumerate() {
+        let mut words = l.split_whitespace();
+        match words.next() {
+            Some("mtllib") => {
+                if let Some(names) = libraries.get(library_names.len()) {
+                    defined.extend(names.iter().map(String::as_str));
+                }
+                library_names.push(rest(l));
+            }
+            Some("usemtl") => {
+                let name = rest(l);
+                current = (!defined.contains(name.as_str())).then_some((name, i + 1, None));
+            }
+            Some("f") => {
+                let u = current.as_mut().map(|(name, line, slot)| {
+                    *slot.get_or_insert_with(|| {
+                        *index.entry(name.clone()).or_insert_with(|| {
+                            undefined.push(UndefinedMaterial {
+                                name: name.clone(),
+                                line: *line,
+                                libraries: Vec::new(),
+                                defined_later_in: None,
+                            });
+                            undefined.len() as u32 - 1
+                        })
+                    })
+                });
+                faces.push((words.count(), u));
+            }
+            _ => {}
+        }
+    }
+    // The whole list of libraries: a user looking for the material looks in those named
+    // after the faces too.
+    let mut first_library: std::collections::HashMap<&str, usize> = Default::default();
+    for (k, names) in libraries.iter().enumerate() {
+        for n in names {
+            first_library.entry(n.as_str()).or_insert(k);
+        }
+    }
+    for u in &mut undefined {
+        u.libraries.clone_from(&library_names);
+        u.defined_later_in = first_library
+            .get(u.name.as_str())
+            .and_then(|&k| library_names.get(k).cloned());
+    }
+    (undefined, faces)
 }
 
 /// Turns a `tobj` error into one naming the file and, where a quick re-scan finds it, the line.
@@ -257,6 +466,8 @@ fn first_bad_face(text: &str) -> Option<(usize, String)> {
                         Ok(0) => return Some(format!("{what} index 0 (OBJ indices start at 1)")),
                         Ok(k) if k > 0 => k <= n,
                         Ok(k) => k.checked_neg().is_some_and(|k| k <= n),
+                        // Too large for a number: out of range all the same.
+                        Err(_) if is_whole(s) => false,
                         Err(_) => return Some(format!("{what} index '{s}' is not a number")),
                     };
                     (!in_range).then(|| {
@@ -284,19 +495,17 @@ fn first_bad_face(text: &str) -> Option<(usize, String)> {
 
 /// Loads an MTL library, keeping `newmtl`, `illum`, `Kd`, `Ks`, `Ka`, `Ke`, `Ni`, `d`.
 pub fn load_mtl(path: &Path) -> Result<Vec<MtlMaterial>> {
-    Ok(load_mtl_tobj(path)?
-        .0
-        .into_iter()
-        .map(mtl_from_tobj)
-        .collect())
+    let ((materials, _names), _warning) = load_mtl_tobj(path)?;
+    Ok(materials.into_iter().map(mtl_from_tobj).collect())
 }
 
 /// What `tobj` returns for an MTL library: its materials and their names.
 type MtlPair = <tobj::MTLLoadResult as IntoIterator>::Item;
 
-/// Loads and validates an MTL library in `tobj`'s own form (what its OBJ loader expects).
-fn load_mtl_tobj(path: &Path) -> Result<MtlPair> {
-    let text = read_text(path)?;
+/// Loads and validates an MTL library in `tobj`'s own form (what its OBJ loader expects), with
+/// a warning about what specula ignores in it.
+fn load_mtl_tobj(path: &Path) -> Result<(MtlPair, Option<String>)> {
+    let text = crate::input::read_text(path, "an MTL file")?;
     // Checked before `tobj` sees the text: it panics on a colour with fewer than 3 numbers.
     if let Some((line, msg)) = first_bad_mtl_line(&text) {
         return Err(Error::parse(
@@ -308,11 +517,15 @@ fn load_mtl_tobj(path: &Path) -> Result<MtlPair> {
     let (mats, names) = tobj::load_mtl_buf(&mut text.as_bytes())
         .map_err(|e| Error::parse(path, None, format!("invalid MTL: {e}")))?;
     for m in mats.iter().cloned().map(mtl_from_tobj) {
-        let line = text
-            .lines()
-            .position(|l| l.split_whitespace().eq(["newmtl", m.name.as_str()]))
-            .map(|i| i + 1);
-        let bad = |what: &str| Error::parse(path, line, format!("material '{}': {what}", m.name));
+        // The line is searched for only on an error: searching it for every material would
+        // take time quadratic in their number.
+        let bad = |what: &str| {
+            let line = text
+                .lines()
+                .position(|l| l.split_whitespace().eq(["newmtl", m.name.as_str()]))
+                .map(|i| i + 1);
+            Error::parse(path, line, format!("material '{}': {what}", m.name))
+        };
         let colours = [m.kd, m.ks, m.ka, m.ke];
         if colours
             .iter()
@@ -333,7 +546,29 @@ fn load_mtl_tobj(path: &Path) -> Result<MtlPair> {
             }
         }
     }
-    Ok((mats, names))
+    Ok(((mats, names), texture_warning(path, &text)))
+}
+
+/// A warning naming the texture statements of an MTL library (`map_Kd`, `bump`, …), if it has
+/// any: specula has no textures, and ignoring them without a word would leave a user looking
+/// for the missing image.
+fn texture_warning(path: &Path, text: &str) -> Option<String> {
+    let mut statements = text.lines().enumerate().filter_map(|(i, l)| {
+        let key = l.split_whitespace().next()?;
+        let texture = key.starts_with("map_") || matches!(key, "bump" | "disp" | "decal" | "refl");
+        texture.then(|| (i + 1, key.to_string()))
+    });
+    let (line, key) = statements.next()?;
+    let more = statements.count();
+    let others = match more {
+        0 => String::new(),
+        1 => " and 1 more texture statement".to_string(),
+        n => format!(" and {n} more texture statements"),
+    };
+    Some(format!(
+        "{}:{line}: `{key}`{others} ignored: specula has no texture maps (the materials' constant colours apply)",
+        path.display()
+    ))
 }
 
 /// The first line (1-based) of an MTL text whose statement `tobj` reads but whose values are
@@ -377,7 +612,17 @@ fn mtl_from_tobj(m: tobj::Material) -> MtlMaterial {
 /// `nv nf ne`, `nv` vertex lines `x y z`, then `nf` faces `k i0 … i(k−1)` (optionally followed by
 /// a colour, ignored). Polygons are fan-triangulated. `#` starts a comment.
 pub fn load_off(path: &Path) -> Result<LoadedMesh> {
-    let text = read_text(path)?;
+    let bytes = crate::input::read_bytes(path, "a mesh file")?;
+    // Binary OFF is not text: say so, rather than that it is not UTF-8 (or, for a binary body
+    // that happens to be, that the counts are missing).
+    if let Some((line, header)) = binary_off_header(&bytes) {
+        return Err(Error::parse(
+            path,
+            Some(line),
+            format!("'{header}': binary OFF files are not supported (only text OFF)"),
+        ));
+    }
+    let text = crate::input::utf8(path, bytes)?;
     let err = |line: usize, msg: String| Error::parse(path, Some(line), msg);
     // Numbered, comment-stripped, non-empty lines.
     let mut lines = text
@@ -412,18 +657,36 @@ pub fn load_off(path: &Path) -> Result<LoadedMesh> {
     } else {
         (hline, words)
     };
-    let parse_count = |s: Option<&&str>| s.and_then(|s| s.parse::<usize>().ok());
-    let (nv, nf) = match (parse_count(counts.first()), parse_count(counts.get(1))) {
-        (Some(v), Some(f)) => (v, f),
-        _ => return Err(err(cline, "expected 'vertices faces edges' counts".into())),
+    let natural = |w: &str| is_whole(w) && !w.starts_with('-');
+    let (nv, nf) = match (counts.first(), counts.get(1)) {
+        (Some(v), Some(f)) if natural(v) && natural(f) => (*v, *f),
+        (Some(v), Some(f)) if is_whole(v) && is_whole(f) => {
+            return Err(err(
+                cline,
+                format!("the vertex and face counts must not be negative, found {v} and {f}"),
+            ))
+        }
+        _ => {
+            return Err(err(
+                cline,
+                format!(
+                    "expected 'vertices faces edges' counts, found '{}'",
+                    counts.join(" ")
+                ),
+            ))
+        }
     };
-    // Guard against absurd counts before reserving memory: each vertex needs ≥ 6 bytes.
-    if nv > text.len() || nf > text.len() {
-        return Err(err(
-            cline,
-            format!("counts {nv} vertices / {nf} faces exceed the file size"),
-        ));
-    }
+    // Guard against absurd counts before reserving memory: each vertex needs ≥ 6 bytes. (A
+    // count too large for a number exceeds the file size too.)
+    let (nv, nf) = match (nv.parse::<usize>(), nf.parse::<usize>()) {
+        (Ok(v), Ok(f)) if v <= text.len() && f <= text.len() => (v, f),
+        _ => {
+            return Err(err(
+                cline,
+                format!("counts {nv} vertices / {nf} faces exceed the file size"),
+            ))
+        }
+    };
 
     let mut mesh = LoadedMesh::default();
     mesh.positions.reserve(nv);
@@ -458,25 +721,47 @@ pub fn load_off(path: &Path) -> Result<LoadedMesh> {
             Error::parse(path, None, format!("file ends after {k} of {nf} faces"))
         })?;
         let mut it = s.split_whitespace();
-        let n: usize = it
-            .next()
-            .and_then(|w| w.parse().ok())
-            .ok_or_else(|| err(l, "face must start with its vertex count".into()))?;
+        let count = it.next().unwrap_or("");
+        if !is_whole(count) {
+            return Err(err(
+                l,
+                format!("face must start with its vertex count, found '{count}'"),
+            ));
+        }
+        // A count too large for a number is larger than the indices any line holds.
+        let n = match count.parse::<usize>() {
+            Ok(n) => n,
+            Err(_) if count.starts_with('-') => 0,
+            Err(_) => return Err(err(l, format!("face needs {count} vertex indices"))),
+        };
         if n < 3 {
             return Err(err(
                 l,
-                format!("a face needs at least 3 vertices, found {n}"),
+                format!("a face needs at least 3 vertices, found {count}"),
             ));
         }
         idx.clear();
         for _ in 0..n {
-            let i: i64 = it
+            let word = it
                 .next()
-                .and_then(|w| w.parse().ok())
                 .ok_or_else(|| err(l, format!("face needs {n} vertex indices")))?;
-            if i < 0 || i as usize >= nv {
-                return Err(err(l, format!("vertex index {i} is out of range 0..{nv}")));
+            if !is_whole(word) {
+                return Err(err(
+                    l,
+                    format!("vertex index '{word}' is not a whole number"),
+                ));
             }
+            // An index too large for a number is out of range as well.
+            let i = word
+                .parse::<i64>()
+                .ok()
+                .filter(|&i| i >= 0 && (i as usize) < nv);
+            let Some(i) = i else {
+                return Err(err(
+                    l,
+                    format!("vertex index {word} is out of range 0..{nv}"),
+                ));
+            };
             idx.push(i as u32);
         }
         for j in 1..n - 1 {
@@ -485,6 +770,34 @@ pub fn load_off(path: &Path) -> Result<LoadedMesh> {
         }
     }
     Ok(mesh)
+}
+
+/// Whether `word` is a whole number in decimal (an optional sign, then digits), however large.
+fn is_whole(word: &str) -> bool {
+    let digits = word.strip_prefix(['-', '+']).unwrap_or(word);
+    !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit())
+}
+
+/// The line and the header of a binary OFF file (`OFF BINARY`, `COFF BINARY`, …): its first
+/// line that is neither blank nor a comment, read as bytes (the body is binary).
+fn binary_off_header(bytes: &[u8]) -> Option<(usize, String)> {
+    let (i, line) = bytes
+        .split(|&b| b == b'\n')
+        .enumerate()
+        .take(64)
+        .map(|(i, l)| (i, l.split(|&b| b == b'#').next().unwrap_or(&[])))
+        .find(|(_, l)| !l.trim_ascii().is_empty())?;
+    let words: Vec<&[u8]> = line
+        .split(|b| b.is_ascii_whitespace())
+        .filter(|w| !w.is_empty())
+        .collect();
+    let binary = matches!(&words[..], [first, b"BINARY", ..] if first.ends_with(b"OFF"));
+    binary.then(|| {
+        (
+            i + 1,
+            String::from_utf8_lossy(&words[..2].join(&b' ')).into_owned(),
+        )
+    })
 }
 
 /// A similarity-or-affine transform given as scale, then rotation about X, Y, Z (degrees, in

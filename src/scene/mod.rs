@@ -317,18 +317,23 @@ impl Scene {
             }
         }
         let (library, library_named) = match &file.media.file {
+            // `base_dir.join("")` is the scene's folder, which would be named without a word
+            // about the empty key.
+            Some(f) if f.is_empty() => return Err(err("media.file is empty".into())),
             Some(f) => (MediaLibrary::load(base_dir.join(f))?, true),
             None => (MediaLibrary::builtin(), false),
         };
+        let no_mtl = HashMap::new();
         let lookup = |table: &mut MaterialTable,
                       name: &str,
-                      mtl: &[mesh::MtlMaterial]|
+                      mtl: &[mesh::MtlMaterial],
+                      mtl_index: &HashMap<&str, usize>|
          -> Result<u32> {
             if let Some(m) = scene_materials.get(name) {
                 return Ok(table.add(m.clone()));
             }
-            if let Some(m) = mtl.iter().find(|m| m.name == name) {
-                return Ok(table.add(Material::from_mtl(m)));
+            if let Some(&i) = mtl_index.get(name) {
+                return Ok(table.add(Material::from_mtl(&mtl[i])));
             }
             if let Some(r) = library.resolve(name) {
                 return Ok(table.add(Material::from_mpml(name, r.inside)));
@@ -341,10 +346,15 @@ impl Scene {
 
         let mut geometries = Vec::new();
         let mut inputs = vec![path.to_path_buf()];
-        for spec in &file.meshes {
+        let mut warnings = Vec::new();
+        for (k, spec) in file.meshes.iter().enumerate() {
+            if spec.path.is_empty() {
+                return Err(err(format!("[[mesh]] number {}: path is empty", k + 1)));
+            }
             let mesh_path = base_dir.join(&spec.path);
             let mut loaded = mesh::load_mesh(&mesh_path)?;
             inputs.push(mesh_path.clone());
+            warnings.append(&mut loaded.warnings);
             if let Some(size) = spec.fit {
                 if !(size.is_finite() && size > 0.0) {
                     return Err(err(format!("mesh {}: fit must be positive", spec.path)));
@@ -368,15 +378,43 @@ impl Scene {
                 )));
             }
             mesh::transform_mesh(&mut loaded, m);
+            // Otherwise the overflow surfaces as a camera "not finite" or a wrong image.
+            if let Some(p) = loaded.positions.iter().find(|p| !p.is_finite()) {
+                return Err(err(format!(
+                    "mesh {}: the transform takes a vertex to {p}, beyond the range of f32",
+                    spec.path
+                )));
+            }
+            let mtl_index = mtl_index(&loaded.materials);
             let material_ids = match &spec.material {
                 Some(name) => {
-                    let id = lookup(&mut table, name, &loaded.materials)?;
+                    let id = lookup(&mut table, name, &loaded.materials, &mtl_index)?;
                     vec![id; loaded.indices.len()]
                 }
                 None => {
+                    // A `usemtl` name that the MTL libraries lack is looked up like any other
+                    // name (the scene's materials, then the MPML library); one that nothing
+                    // defines is an error at its line rather than a silently grey surface.
+                    let mut undefined_ids = Vec::with_capacity(loaded.undefined_materials.len());
+                    for u in &loaded.undefined_materials {
+                        match lookup(&mut table, &u.name, &[], &no_mtl) {
+                            Ok(id) => undefined_ids.push(id),
+                            Err(_) => {
+                                return Err(Error::parse(
+                                    &mesh_path,
+                                    Some(u.line),
+                                    undefined_usemtl_message(u, library.path()),
+                                ))
+                            }
+                        }
+                    }
                     let mut ids = Vec::with_capacity(loaded.indices.len());
                     let mut cache: HashMap<Option<usize>, u32> = HashMap::new();
-                    for tm in &loaded.triangle_materials {
+                    for (t, tm) in loaded.triangle_materials.iter().enumerate() {
+                        if let Some(Some(u)) = loaded.triangle_undefined.get(t) {
+                            ids.push(undefined_ids[*u as usize]);
+                            continue;
+                        }
                         let id = match cache.get(tm) {
                             Some(&id) => id,
                             None => {
@@ -385,6 +423,7 @@ impl Scene {
                                         &mut table,
                                         &loaded.materials[*i].name.clone(),
                                         &loaded.materials,
+                                        &mtl_index,
                                     )?,
                                     None => table.add(Material::default_diffuse()),
                                 };
@@ -419,7 +458,7 @@ impl Scene {
                     "sphere: centre must be finite and radius positive".into()
                 ));
             }
-            let material = lookup(&mut table, &s.material, &[])?;
+            let material = lookup(&mut table, &s.material, &[], &no_mtl)?;
             geometries.push(Geometry::Sphere(Sphere {
                 center,
                 radius: s.radius,
@@ -432,6 +471,12 @@ impl Scene {
                 Vec3::from(q.edge1),
                 Vec3::from(q.edge2),
             );
+            if e1 == Vec3::ZERO || e2 == Vec3::ZERO {
+                return Err(err(format!(
+                    "quad: edge{} is the zero vector",
+                    if e1 == Vec3::ZERO { 1 } else { 2 }
+                )));
+            }
             if !(c.is_finite() && e1.is_finite() && e2.is_finite())
                 || e1.cross(e2).length_squared() == 0.0
             {
@@ -439,7 +484,7 @@ impl Scene {
                     "quad: corner and edges must be finite and the edges not parallel".into(),
                 ));
             }
-            let material = lookup(&mut table, &q.material, &[])?;
+            let material = lookup(&mut table, &q.material, &[], &no_mtl)?;
             let positions = vec![c, c + e1, c + e1 + e2, c + e2];
             geometries.push(Geometry::Mesh(TriMesh {
                 positions,
@@ -449,7 +494,6 @@ impl Scene {
             }));
         }
 
-        let mut warnings = Vec::new();
         let mut materials = table.materials;
         let media = resolve_media(&mut materials, &library, library_named, &mut warnings)
             .map_err(|e| err(e.to_string()))?;
@@ -486,6 +530,12 @@ impl Scene {
                     c.fov,
                     f.width.max(1) as f32 / f.height.max(1) as f32,
                 );
+                if !cam.origin.is_finite() && cam.fov_deg > 0.0 && cam.fov_deg < 180.0 {
+                    return Err(err(format!(
+                        "camera: framing the scene ({} to {}) with a field of view of {:?}° puts the camera at {}, beyond the range of f32; give [camera] origin and target",
+                        bounds.min, bounds.max, cam.fov_deg, cam.origin
+                    )));
+                }
                 if let Some(t) = c.target {
                     cam.target = t.into();
                 }
@@ -499,6 +549,9 @@ impl Scene {
         })?;
         if let Some(env) = &file.background.environment {
             inputs.push(base_dir.join(env));
+            if let Environment::Map(map) = &environment {
+                warnings.extend(map_warnings(map, &base_dir.join(env)));
+            }
         }
         if !(file.media.unit_m.is_finite() && file.media.unit_m > 0.0) {
             return Err(err(
@@ -509,6 +562,9 @@ impl Scene {
             None => None,
             Some(s) => {
                 let (d, e) = (Vec3::from(s.direction), Vec3::from(s.irradiance));
+                if d == Vec3::ZERO {
+                    return Err(err("sun: direction is the zero vector".into()));
+                }
                 if !d.is_finite()
                     || d.length_squared() == 0.0
                     || !e.is_finite()
@@ -695,22 +751,48 @@ fn resolve_media(
     warnings: &mut Vec<String>,
 ) -> Result<Vec<Medium>> {
     let mut media = vec![Medium::air()];
-    let index_of = |m: &Medium, media: &mut Vec<Medium>| -> u16 {
-        match media.iter().position(|x| x == m) {
-            Some(i) => i as u16,
+    // The media so far by name, each name's indices (media of one name may differ): a search
+    // of the whole list per material would take time quadratic in their number.
+    let mut by_name: HashMap<String, Vec<usize>> = HashMap::new();
+    by_name.insert(media[0].name.clone(), vec![0]);
+    let mut index_of = |m: &Medium, media: &mut Vec<Medium>| -> u16 {
+        let same_name = by_name.entry(m.name.clone()).or_default();
+        match same_name.iter().find(|&&i| media[i] == *m) {
+            Some(&i) => i as u16,
             None => {
+                same_name.push(media.len());
                 media.push(m.clone());
                 (media.len() - 1) as u16
             }
         }
     };
     let mut unmatched = Vec::new();
+    let mut warned_interfaces = std::collections::HashSet::new();
     for mat in materials.iter_mut() {
         let key = mat.medium.clone().unwrap_or_else(|| mat.name.clone());
         match library.resolve(&key) {
             Some(r) => {
                 mat.inside = index_of(r.inside, &mut media);
                 mat.outside = index_of(r.outside, &mut media);
+                // The format makes an undefined medium air; the library notes it, and a
+                // render that uses the interface says so.
+                let i = r.interface;
+                let first_use = warned_interfaces.insert(i.name.as_str());
+                for (side, name, medium) in [
+                    ("inside", &i.inside_name, i.inside),
+                    ("outside", &i.outside_name, i.outside),
+                ] {
+                    if let (Some(name), crate::media::MediumRef::Air) = (name, medium) {
+                        if first_use && name != "air" {
+                            warnings.push(format!(
+                                "{}{}: interface '{}': {side} medium \"{name}\" is not defined; using air",
+                                library.path().display(),
+                                i.line.map_or(String::new(), |l| format!(":{l}")),
+                                i.name
+                            ));
+                        }
+                    }
+                }
                 if r.inside.scatters() {
                     warnings.push(format!(
                         "material '{}': medium '{}' scatters; specula renders its absorption only",
@@ -789,6 +871,39 @@ fn bounds_of(geometries: &[Geometry]) -> Bounds {
     b
 }
 
+/// Why a `usemtl` name is unknown, and what to do about it.
+fn undefined_usemtl_message(u: &mesh::UndefinedMaterial, library: &Path) -> String {
+    let name = &u.name;
+    let library = library.display();
+    let mut msg = if u.libraries.is_empty() {
+        format!(
+            "usemtl '{name}': the OBJ names no MTL library (no `mtllib` line), and neither the scene's [[material]] tables nor the MPML library {library} has a material of that name"
+        )
+    } else {
+        format!(
+            "usemtl '{name}': no material of that name in {}, the scene's [[material]] tables or the MPML library {library}",
+            u.libraries.join(", ")
+        )
+    };
+    match &u.defined_later_in {
+        Some(mtl) => msg.push_str(&format!(
+            " ({mtl} defines it, but its `mtllib` line comes after this `usemtl`: move it up)"
+        )),
+        None => msg.push_str("; define it, or give the [[mesh]] a `material`"),
+    }
+    msg
+}
+
+/// A mesh's MTL materials by name (the first of a name, as a search in file order finds it):
+/// a search per material would take time quadratic in their number.
+fn mtl_index(mtl: &[mesh::MtlMaterial]) -> HashMap<&str, usize> {
+    let mut index = HashMap::with_capacity(mtl.len());
+    for (i, m) in mtl.iter().enumerate() {
+        index.entry(m.name.as_str()).or_insert(i);
+    }
+    index
+}
+
 /// Centres a mesh at the origin and scales it uniformly so its largest extent is `size`.
 fn fit_into(mesh: &mut mesh::LoadedMesh, size: f32) {
     let mut b = Bounds::EMPTY;
@@ -798,6 +913,45 @@ fn fit_into(mesh: &mut mesh::LoadedMesh, size: f32) {
         let (c, s) = (b.center(), size / extent);
         mesh.positions.iter_mut().for_each(|p| *p = (*p - c) * s);
     }
+}
+
+/// Clamping a map's negative texel components to zero changes its total by more than this
+/// fraction: worth a warning. (Resampled maps commonly have slightly negative texels, a few
+/// thousandths of their total or less: those are ringing, not content.)
+const NEGATIVE_TEXELS_WARNING: f64 = 0.01;
+
+/// What is suspicious about an environment map read from `path`, one line each naming it:
+/// negative texels whose clamping changes the map noticeably, a lat-long map not about twice
+/// as wide as high.
+fn map_warnings(map: &crate::environment::EnvMap, path: &Path) -> Vec<String> {
+    let image = map.image();
+    let (w, h) = (image.width(), image.height());
+    let mut warnings = Vec::new();
+    if let Some(n) = image.negative_texels() {
+        if n.fraction > NEGATIVE_TEXELS_WARNING {
+            warnings.push(format!(
+                "{}: {} of {} texels have negative components (down to {}), clamped to 0: that changes the map's total by {:.1} %",
+                path.display(),
+                n.count,
+                w * h,
+                n.most_negative,
+                100.0 * n.fraction
+            ));
+        }
+    }
+    let aspect = w as f64 / h as f64;
+    if map.mapping() == crate::environment::Mapping::LatLong && !(1.9..=2.1).contains(&aspect) {
+        let hint = if w == h {
+            "; a square map is usually an angular light probe (mapping = \"angular\")"
+        } else {
+            ""
+        };
+        warnings.push(format!(
+            "{}: a {w}x{h} lat-long map is not twice as wide as high, so it is stretched over the sphere{hint}",
+            path.display()
+        ));
+    }
+    warnings
 }
 
 /// The environment of a `[background]` table: the map if one is named, else the constant colour.
@@ -816,6 +970,11 @@ fn build_environment(spec: &file::BackgroundSpec, base_dir: &Path) -> Result<Env
     let Some(p) = &spec.environment else {
         return Ok(Environment::Constant(color));
     };
+    // `base_dir.join("")` is the scene's folder, which would be named without a word about
+    // the empty key.
+    if p.is_empty() {
+        return Err(Error::invalid("background.environment is empty"));
+    }
     let mapping = match spec.mapping.as_deref() {
         None | Some("latlong") => crate::environment::Mapping::LatLong,
         Some("angular") => crate::environment::Mapping::Angular,

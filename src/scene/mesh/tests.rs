@@ -244,3 +244,213 @@ fn negative_scale_flips_winding() {
     let p = m.indices[0].map(|i| m.positions[i as usize]);
     assert!((p[1] - p[0]).cross(p[2] - p[0]).z > 0.0);
 }
+
+/// Polylines (`l`, which `tobj` would turn into faces) and points (`p`) have no surface: left
+/// out with a warning naming the first one, or an error when the file has nothing else.
+#[test]
+fn obj_lines_and_points_are_left_out() {
+    let folder = tempfile::tempdir().unwrap();
+    let p = tmp(
+        &folder,
+        "mixed.obj",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nl 1 2 4\nl 2 4\np 3\n",
+    );
+    let m = load_mesh(&p).unwrap();
+    assert_eq!(m.indices, vec![[0, 1, 2]], "only the face");
+    assert_eq!(m.warnings.len(), 1, "{:?}", m.warnings);
+    assert!(
+        m.warnings[0].ends_with(
+            "mixed.obj:6: 2 line (`l`) elements and 1 point (`p`) element ignored: they have no surface (only faces are rendered)"
+        ),
+        "{}",
+        m.warnings[0]
+    );
+    let p = tmp(
+        &folder,
+        "lines.obj",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nl 1 2 3\nl 1 3\n",
+    );
+    let e = load_mesh(&p).unwrap_err().to_string();
+    assert!(
+        e.ends_with("lines.obj:4: the file has no faces (`f`), only 2 line (`l`) elements, which have no surface to render"),
+        "{e}"
+    );
+    // Lines after the faces keep the line numbers of later errors.
+    let p = tmp(
+        &folder,
+        "late.obj",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nl 1 2\nf 1 2 3\nf 1 2 9\n",
+    );
+    let e = load_mesh(&p).unwrap_err().to_string();
+    assert!(e.contains("late.obj:6: invalid OBJ"), "{e}");
+    let plain = tmp(&folder, "plain.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    assert!(load_mesh(&plain).unwrap().warnings.is_empty());
+}
+
+/// A `usemtl` of a material that no library read before it defines, followed by faces, is
+/// recorded with its line, the libraries searched and its triangles; one that no face follows,
+/// or that a library defines, is not.
+#[test]
+fn obj_usemtl_of_an_undefined_material_is_recorded() {
+    let folder = tempfile::tempdir().unwrap();
+    tmp(&folder, "a.mtl", "newmtl red\nKd 1 0 0\n");
+    tmp(&folder, "b.mtl", "newmtl blue\nKd 0 0 1\n");
+    let tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\n";
+    let load = |name: &str, text: &str| load_obj(&tmp(&folder, name, text)).unwrap();
+    let m = load(
+        "ok.obj",
+        &format!("mtllib a.mtl\nmtllib b.mtl\n{tri}usemtl red\nf 1 2 3\nusemtl blue\nf 1 2 3\nusemtl gold\n"),
+    );
+    assert!(
+        m.undefined_materials.is_empty(),
+        "defined, or followed by no face"
+    );
+    assert!(m.triangle_undefined.is_empty());
+    let m = load(
+        "gold.obj",
+        &format!("mtllib a.mtl\n{tri}f 1 2 3\nusemtl gold\nf 1 3 2 4\nusemtl red\nf 1 2 3\nusemtl shiny\nf 2 3 4\nusemtl gold\nf 1 2 3\nmtllib b.mtl\n"),
+    );
+    let names: Vec<_> = m
+        .undefined_materials
+        .iter()
+        .map(|u| (u.name.as_str(), u.line))
+        .collect();
+    assert_eq!(names, [("gold", 7), ("shiny", 11)]);
+    assert_eq!(m.undefined_materials[0].libraries, ["a.mtl", "b.mtl"]);
+    assert_eq!(m.undefined_materials[0].defined_later_in, None);
+    // Per triangle (the quad is two): none before any `usemtl`, then gold, gold, red, shiny, gold.
+    assert_eq!(
+        m.triangle_undefined,
+        [None, Some(0), Some(0), None, Some(1), Some(0)]
+    );
+    assert_eq!(
+        m.triangle_materials,
+        [None, None, None, Some(0), None, None]
+    );
+    // `tobj` reads a library where its `mtllib` is: a `usemtl` before it finds nothing.
+    let m = load(
+        "early.obj",
+        &format!("{tri}usemtl blue\nf 1 2 3\nmtllib b.mtl\n"),
+    );
+    assert_eq!(m.triangle_materials, [None]);
+    let u = &m.undefined_materials[0];
+    assert_eq!((u.name.as_str(), u.line), ("blue", 5));
+    assert_eq!(u.defined_later_in.as_deref(), Some("b.mtl"));
+    let m = load("none.obj", &format!("{tri}usemtl red\nf 1 2 3\n"));
+    assert!(m.undefined_materials[0].libraries.is_empty());
+}
+
+/// Numbers too large for an integer are out of range, not "missing" or "not a number"; a
+/// binary OFF is named as such; text that is not UTF-8 is reported at its line.
+#[test]
+fn overflowing_numbers_and_binary_files_name_the_real_cause() {
+    let folder = tempfile::tempdir().unwrap();
+    let tri = "0 0 0\n1 0 0\n0 1 0\n";
+    let off_error = |name: &str, text: &str| {
+        let p = tmp(&folder, name, text);
+        load_off(&p).unwrap_err().to_string()
+    };
+    for (text, want) in [
+        (
+            format!("OFF\n3 1 0\n{tri}3 0 1 99999999999999999999\n"),
+            "a.off:6: vertex index 99999999999999999999 is out of range 0..3",
+        ),
+        (
+            format!("OFF\n3 1 0\n{tri}3 0 1 -99999999999999999999\n"),
+            "a.off:6: vertex index -99999999999999999999 is out of range 0..3",
+        ),
+        (
+            format!("OFF\n3 1 0\n{tri}3 0 1 x\n"),
+            "a.off:6: vertex index 'x' is not a whole number",
+        ),
+        (
+            format!("OFF\n3 1 0\n{tri}3 0 1 1.5\n"),
+            "a.off:6: vertex index '1.5' is not a whole number",
+        ),
+        (
+            format!("OFF\n3 1 0\n{tri}3 0 1\n"),
+            "a.off:6: face needs 3 vertex indices",
+        ),
+        (
+            format!("OFF\n3 1 0\n{tri}99999999999999999999999 0 1 2\n"),
+            "a.off:6: face needs 99999999999999999999999 vertex indices",
+        ),
+        (
+            format!("OFF\n3 1 0\n{tri}-3 0 1 2\n"),
+            "a.off:6: a face needs at least 3 vertices, found -3",
+        ),
+        (
+            format!("OFF\n3 1 0\n{tri}three 0 1 2\n"),
+            "a.off:6: face must start with its vertex count, found 'three'",
+        ),
+        (
+            format!("OFF\n99999999999999999999999 1 0\n{tri}"),
+            "a.off:2: counts 99999999999999999999999 vertices / 1 faces exceed the file size",
+        ),
+        (
+            format!("OFF\n-3 1 0\n{tri}"),
+            "a.off:2: the vertex and face counts must not be negative, found -3 and 1",
+        ),
+        (
+            format!("OFF\n3 x 0\n{tri}"),
+            "a.off:2: expected 'vertices faces edges' counts, found '3 x 0'",
+        ),
+    ] {
+        let e = off_error("a.off", &text);
+        assert!(e.ends_with(want), "{text:?}: {e}");
+    }
+    let p = folder.path().join("bin.off");
+    std::fs::write(&p, b"# binary\nOFF BINARY\n\x00\x00\x00\x03\xff\xfe").unwrap();
+    let e = load_off(&p).unwrap_err().to_string();
+    assert!(
+        e.ends_with("bin.off:2: 'OFF BINARY': binary OFF files are not supported (only text OFF)"),
+        "{e}"
+    );
+    // A binary body that happens to be UTF-8.
+    std::fs::write(&p, b"COFF BINARY\n\x00\x00\x00\x03").unwrap();
+    let e = load_off(&p).unwrap_err().to_string();
+    assert!(e.contains("'COFF BINARY': binary OFF"), "{e}");
+    std::fs::write(&p, b"OFF\n3 1 0\n0 0 0\n1 0 \xe9\n").unwrap();
+    let e = load_off(&p).unwrap_err().to_string();
+    assert!(
+        e.ends_with("bin.off:4: not UTF-8 text (the byte 0xE9)"),
+        "{e}"
+    );
+    let p = tmp(
+        &folder,
+        "big.obj",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3/99999999999999999999\n",
+    );
+    let e = load_obj(&p).unwrap_err().to_string();
+    assert!(
+        e.contains("big.obj:4: invalid OBJ: face vertex '3/99999999999999999999': texture coordinate index 99999999999999999999 is out of range"),
+        "{e}"
+    );
+    assert!(is_whole("-12") && is_whole("+7") && is_whole("123456789012345678901234567890"));
+    assert!(!is_whole("") && !is_whole("-") && !is_whole("1e3") && !is_whole("0x10"));
+}
+
+/// Texture statements of an MTL library are ignored with one warning naming the first.
+#[test]
+fn mtl_texture_maps_are_warned_about() {
+    let folder = tempfile::tempdir().unwrap();
+    tmp(
+        &folder,
+        "t.mtl",
+        "newmtl wood\nKd 0.5 0.3 0.1\nmap_Kd wood.png\nbump wood_n.png\nnewmtl plain\nKd 1 1 1\nmap_d a.png\n",
+    );
+    let p = tmp(
+        &folder,
+        "t.obj",
+        "mtllib t.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl wood\nf 1 2 3\n",
+    );
+    let m = load_obj(&p).unwrap();
+    assert_eq!(m.warnings.len(), 1, "{:?}", m.warnings);
+    assert!(
+        m.warnings[0].ends_with("t.mtl:3: `map_Kd` and 2 more texture statements ignored: specula has no texture maps (the materials' constant colours apply)"),
+        "{}",
+        m.warnings[0]
+    );
+    tmp(&folder, "t.mtl", "newmtl wood\nKd 0.5 0.3 0.1\n");
+    assert!(load_obj(&p).unwrap().warnings.is_empty());
+}
