@@ -5,6 +5,14 @@
 //! records are stored in the BVH's own primitive order, so traversal indexes them directly.
 //! Two node layouts are available ([`BvhLayout`]); the compressed 8-wide CWBVH is the default
 //! because it traverses faster on this renderer's scenes (see the benches).
+//!
+//! obvhs' CWBVH traversal skips the nodes a ray leaves within 10⁻⁴ of its origin (the absolute
+//! `cwbvh::node::EPSILON`, where the ray's own `tmin` would belong), so it misses every hit
+//! closer than that: on a scene a few hundredths of a unit across, the contact shadows, and
+//! the far side of a sphere smaller than that. Scenes smaller than [`UNSCALED_EXTENT`] are
+//! therefore stored scaled up by a power of two, to at least [`SCALED_EXTENT`], and each ray's
+//! origin and range with them: multiplying by a power of two is exact in floating point, so the
+//! hits are the scaled scene's, scaled back, and scenes of every other size keep their bits.
 
 use glam::{Vec3, Vec3A};
 use obvhs::{aabb::Aabb, bvh2::Bvh2, cwbvh::CwBvh, ray::RayHit, BvhBuildParams};
@@ -84,6 +92,13 @@ impl Prim {
         } else {
             Aabb::from_points(&[self.a, self.a + self.b, self.a + self.c])
         }
+    }
+
+    /// The record of the primitive scaled by `s` (about the origin).
+    fn scale(&mut self, s: f32) {
+        self.a *= s;
+        self.b *= s;
+        self.c *= s;
     }
 
     #[inline(always)]
@@ -180,12 +195,38 @@ enum Nodes {
     Cwbvh(CwBvh),
 }
 
+/// Scenes whose bounding box's largest side is below this are stored scaled up (see the
+/// module's comment); at this size obvhs' 10⁻⁴ is 2·10⁻⁴ of the scene, where the renders agree
+/// with the same scene at unit scale (`tests/numeric_range.rs`).
+pub const UNSCALED_EXTENT: f32 = 0.5;
+
+/// The least extent a scaled-up scene has: here obvhs' 10⁻⁴ is below the rays' own offset
+/// from the surfaces they leave (1/32768 of the coordinates' magnitude).
+pub const SCALED_EXTENT: f32 = 64.0;
+
+/// The power of two by which a scene of bounding-box extent `extent` is stored: 1 from
+/// [`UNSCALED_EXTENT`] on (and for an empty or degenerate scene), else the least one that
+/// takes it to [`SCALED_EXTENT`].
+fn storage_scale(extent: f32) -> f32 {
+    if !(extent > 0.0 && extent < UNSCALED_EXTENT) {
+        return 1.0;
+    }
+    let mut scale = 1.0f32;
+    while extent * scale < SCALED_EXTENT && scale < 2f32.powi(100) {
+        scale *= 2.0;
+    }
+    scale
+}
+
 /// The obvhs backend: one BVH over all triangles and spheres of a scene.
 pub struct BvhAccel {
     nodes: Nodes,
-    /// Primitive records in BVH order.
+    /// Primitive records in BVH order, in world units times `scale`.
     prims: Vec<Prim>,
     layout: BvhLayout,
+    /// The power of two the scene is stored scaled by ([`storage_scale`]), and its inverse.
+    scale: f32,
+    unscale: f32,
 }
 
 impl BvhAccel {
@@ -196,7 +237,11 @@ impl BvhAccel {
 
     /// Builds the given layout over `shapes`; `geom_id` is the index into `shapes`.
     pub fn build_with_layout(shapes: &[Shape<'_>], layout: BvhLayout) -> crate::Result<Self> {
-        let prims = collect_prims(shapes)?;
+        let mut prims = collect_prims(shapes)?;
+        let scale = storage_scale(extent(&prims));
+        if scale != 1.0 {
+            prims.iter_mut().for_each(|p| p.scale(scale));
+        }
         let aabbs: Vec<Aabb> = prims.iter().map(Prim::aabb).collect();
         let mut build_time = Duration::ZERO;
         let (nodes, order) = if prims.is_empty() {
@@ -222,6 +267,8 @@ impl BvhAccel {
             nodes: nodes.unwrap_or(Nodes::Bvh2(Bvh2::default())),
             prims,
             layout,
+            scale,
+            unscale: 1.0 / scale,
         })
     }
 
@@ -235,10 +282,10 @@ impl BvhAccel {
         if self.prims.is_empty() {
             return None;
         }
-        let o: Vec3A = ray.origin.into();
+        let o = Vec3A::from(ray.origin) * self.scale;
         let d: Vec3A = ray.dir.into();
-        let tnear = ray.tnear;
-        let oray = obvhs::ray::Ray::new(o, d, tnear, ray.tfar);
+        let tnear = ray.tnear * self.scale;
+        let oray = obvhs::ray::Ray::new(o, d, tnear, ray.tfar * self.scale);
         let mut hit = RayHit::none();
         let mut best = MISS;
         let mut best_prim = 0usize;
@@ -259,7 +306,7 @@ impl BvhAccel {
         }
         let p = &self.prims[best_prim];
         Some(Hit {
-            t: best.t,
+            t: best.t * self.unscale,
             geom_id: p.geom_id,
             prim_id: p.prim_id,
             u: best.u,
@@ -272,9 +319,9 @@ impl BvhAccel {
         if self.prims.is_empty() {
             return false;
         }
-        let o: Vec3A = ray.origin.into();
+        let o = Vec3A::from(ray.origin) * self.scale;
         let d: Vec3A = ray.dir.into();
-        let (tnear, tfar) = (ray.tnear, ray.tfar);
+        let (tnear, tfar) = (ray.tnear * self.scale, ray.tfar * self.scale);
         let oray = obvhs::ray::Ray::new(o, d, tnear, tfar);
         let test = |_: &obvhs::ray::Ray, id: usize| self.prims[id].intersect(o, d, tnear, tfar).t;
         let miss = match &self.nodes {
@@ -282,6 +329,20 @@ impl BvhAccel {
             Nodes::Cwbvh(b) => b.ray_traverse_miss(oray, test),
         };
         !miss
+    }
+}
+
+/// The largest side of the primitives' bounding box (0 for none).
+fn extent(prims: &[Prim]) -> f32 {
+    let (mut lo, mut hi) = (Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY));
+    for p in prims {
+        let b = p.aabb();
+        (lo, hi) = (lo.min(b.min), hi.max(b.max));
+    }
+    if prims.is_empty() {
+        0.0
+    } else {
+        (hi - lo).max_element()
     }
 }
 
@@ -405,5 +466,64 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A hit 5·10⁻⁵ from the ray's origin, closer than obvhs' 10⁻⁴: found in a scene a hundredth
+    /// of a unit across (stored scaled up), as in the same scene at 2¹⁰ times its size (stored
+    /// as given); and the far side of a sphere 2.5·10⁻³ in radius from its centre.
+    #[test]
+    fn hits_closer_than_obvhs_epsilon_are_found_in_small_scenes() {
+        for (size, scale) in [(0.01f32, 8192.0), (0.01 * 1024.0, 1.0)] {
+            let positions = [
+                Vec3::new(0.0, 0.0, 0.0),
+                Vec3::new(size, 0.0, 0.0),
+                Vec3::new(0.0, size, 0.0),
+            ];
+            let shapes = [
+                Shape::Triangles {
+                    positions: &positions,
+                    indices: &[[0, 1, 2]],
+                },
+                Shape::Sphere {
+                    center: Vec3::new(0.0, 0.0, size),
+                    radius: size / 4.0,
+                },
+            ];
+            let height = 5e-5 * size / 0.01;
+            for layout in [BvhLayout::Bvh2, BvhLayout::Cwbvh] {
+                let accel = BvhAccel::build_with_layout(&shapes, layout).unwrap();
+                assert_eq!(accel.scale, scale);
+                // (Not `-Vec3::Z`: obvhs' CWBVH misses rays with a −0 component.)
+                let ray = Ray::new(
+                    Vec3::new(size / 4.0, size / 4.0, height),
+                    Vec3::new(0.0, 0.0, -1.0),
+                );
+                let hit = accel
+                    .intersect(&ray)
+                    .unwrap_or_else(|| panic!("{layout:?} at {size}: no triangle below"));
+                assert_eq!(hit.geom_id, 0);
+                assert!((hit.t / height - 1.0).abs() < 1e-5, "{layout:?} at {size}");
+                assert!(accel.occluded(&ray));
+                // From inside the sphere, its far side.
+                let ray = Ray::new(Vec3::new(0.0, 0.0, size), Vec3::X);
+                let hit = accel.intersect(&ray).expect("the sphere around");
+                assert_eq!(hit.geom_id, 1);
+                assert!(
+                    (hit.t / (size / 4.0) - 1.0).abs() < 1e-5,
+                    "{layout:?} at {size}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn storage_scale_is_a_power_of_two_for_small_scenes_only() {
+        assert_eq!(storage_scale(0.0), 1.0);
+        assert_eq!(storage_scale(f32::NAN), 1.0);
+        assert_eq!(storage_scale(UNSCALED_EXTENT), 1.0);
+        assert_eq!(storage_scale(1e6), 1.0);
+        assert_eq!(storage_scale(0.25), 256.0);
+        assert!(storage_scale(1e-3) * 1e-3 >= SCALED_EXTENT);
+        assert_eq!(storage_scale(1e-30), 2f32.powi(100));
     }
 }
