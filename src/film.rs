@@ -522,5 +522,21 @@ pub fn read_exr(path: &Path) -> crate::error::Result<(u32, u32, Vec<Vec3>)> {
     ))
 }
 
+/// Writes 0 over every component of `pixels` that is not finite, and returns how many there
+/// were: what specula writes holds no infinity or NaN (a PNG would show them black, an EXR
+/// carry them on to whatever reads it), and says how many it replaced.
+pub fn zero_non_finite(pixels: &mut [Vec3]) -> u64 {
+    let mut count = 0;
+    for p in pixels {
+        for c in p.as_mut() {
+            if !c.is_finite() {
+                *c = 0.0;
+                count += 1;
+            }
+        }
+    }
+    count
+}
+
 #[cfg(test)]
 mod tests;

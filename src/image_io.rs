@@ -3,7 +3,7 @@
 
 use std::fmt;
 use std::fs::File;
-use std::io::BufReader;
+use std::io::{BufReader, Seek};
 use std::path::Path;
 
 use glam::{Vec2, Vec3, Vec4};
@@ -34,6 +34,17 @@ impl fmt::Debug for HdrImage {
 /// (the environment's block lookups computes them in 32-bit lanes).
 pub(crate) const MAX_TEXELS: usize = 1 << 28;
 
+/// The most raw pixel data an EXR file may hold per byte of its size: twice deflate's 1032:1,
+/// which bounds the ZIP and PXR24 compressions (RLE reaches 64:1; a map of one colour written
+/// by the exr crate compresses 470:1 with ZIP, 254:1 with PIZ), so that a header claiming more
+/// than the file could hold (16384² texels in a few KiB) is refused before anything is
+/// allocated for it. Uncompressed data holds one byte per byte.
+const MAX_EXR_COMPRESSION: u64 = 2048;
+
+/// Bytes of memory an image holds per texel while it becomes an environment: decoded (12)
+/// and stored (16) side by side, then stored with its sampling tables (up to 20).
+const LOAD_BYTES_PER_TEXEL: u64 = 48;
+
 impl HdrImage {
     /// An image from row-major texels (row 0 at the top). Errors if the size does not match,
     /// is empty, or a texel is not finite; negative components are clamped to zero.
@@ -62,7 +73,16 @@ impl HdrImage {
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
         let format = ImageFileFormat::from_path(path)?;
-        let file = File::open(path).map_err(|e| Error::io(path, e))?;
+        let mut file = File::open(path).map_err(|e| Error::io(path, e))?;
+        // The header first: the size it claims must fit the file and the memory there is.
+        let claimed =
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| claimed_size(format, &file)))
+                .unwrap_or_else(|_| Err("the image decoder failed on this file".into()))
+                .map_err(|msg| Error::parse(path, None, msg))?;
+        if let Some((width, height)) = claimed {
+            check_load_memory(width, height).map_err(|msg| Error::parse(path, None, msg))?;
+        }
+        file.rewind().map_err(|e| Error::io(path, e))?;
         let reader = BufReader::new(file);
         let decoded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match format {
             ImageFileFormat::Exr => decode_exr(reader),
@@ -134,6 +154,71 @@ impl HdrImage {
     }
 }
 
+/// The size the header of `file` claims, checked against what the file can hold; `None`
+/// where the header cannot be read (the decoder then says what is wrong).
+fn claimed_size(format: ImageFileFormat, file: &File) -> Result<Option<(usize, usize)>, String> {
+    match format {
+        ImageFileFormat::Exr => {
+            let len = file.metadata().map_or(u64::MAX, |m| m.len());
+            let Ok(meta) = exr::meta::MetaData::read_from_buffered(BufReader::new(file), false)
+            else {
+                return Ok(None);
+            };
+            // The layer the decoder reads: the first with R, G and B channels.
+            let rgb = |h: &&exr::meta::header::Header| {
+                ["R", "G", "B"]
+                    .iter()
+                    .all(|c| h.channels.list.iter().any(|d| d.name.eq(c)))
+            };
+            let Some(header) = meta.headers.iter().find(rgb) else {
+                return Ok(None);
+            };
+            let (w, h) = (header.layer_size.width(), header.layer_size.height());
+            let raw = (w as u64)
+                .saturating_mul(h as u64)
+                .saturating_mul(header.channels.bytes_per_pixel as u64);
+            let ratio = if header.compression == exr::compression::Compression::Uncompressed {
+                1
+            } else {
+                MAX_EXR_COMPRESSION
+            };
+            if raw > len.saturating_mul(ratio) {
+                return Err(format!(
+                    "the header claims {w}x{h} texels ({} of pixel data, {:?}) but the file holds {}: it is truncated or corrupt",
+                    crate::memory::size(raw),
+                    header.compression,
+                    crate::memory::size(len)
+                ));
+            }
+            Ok(Some((w, h)))
+        }
+        // The decoder's own limit (512 MiB) bounds what the header may ask for.
+        ImageFileFormat::Hdr => Ok(image::ImageReader::with_format(
+            BufReader::new(file),
+            image::ImageFormat::Hdr,
+        )
+        .into_dimensions()
+        .ok()
+        .map(|(w, h)| (w as usize, h as usize))),
+    }
+}
+
+/// Refuses an image too large for the memory there is. (One beyond [`MAX_TEXELS`] the
+/// decoders refuse, without allocating for it.)
+fn check_load_memory(width: usize, height: usize) -> Result<(), String> {
+    let texels = width.saturating_mul(height);
+    if texels > MAX_TEXELS {
+        return Ok(());
+    }
+    let bytes = texels as u64 * LOAD_BYTES_PER_TEXEL;
+    crate::memory::check(bytes).map_err(|why| {
+        format!(
+            "a {width}x{height} image would need about {} of memory to load, {why}",
+            crate::memory::size(bytes)
+        )
+    })
+}
+
 #[derive(Debug, Clone, Copy)]
 enum ImageFileFormat {
     Exr,
@@ -168,8 +253,19 @@ fn decode_exr(reader: BufReader<File>) -> Result<Decoded, String> {
         .rgba_channels(
             |size, _channels| {
                 let (w, h) = (size.width(), size.height());
+                // Left empty (and reported below) if the memory cannot be had; else zeroed
+                // memory, whose pages the kernel provides as the decoder writes them.
                 let n = w.checked_mul(h).filter(|&n| n <= MAX_TEXELS).unwrap_or(0);
-                (w, h, vec![Vec3::ZERO; n])
+                let fits = Vec::<Vec3>::new().try_reserve_exact(n).is_ok();
+                (
+                    w,
+                    h,
+                    if fits {
+                        vec![Vec3::ZERO; n]
+                    } else {
+                        Vec::new()
+                    },
+                )
             },
             |(w, _, texels): &mut (usize, usize, Vec<Vec3>),
              pos,
@@ -185,7 +281,11 @@ fn decode_exr(reader: BufReader<File>) -> Result<Decoded, String> {
         .map_err(|e| format!("cannot read OpenEXR image: {e}"))?;
     let (w, h, texels) = image.layer_data.channel_data.pixels;
     if texels.len() != w * h {
-        return Err(format!("OpenEXR image too large ({w}x{h})"));
+        return Err(if w.saturating_mul(h) > MAX_TEXELS {
+            format!("{w}x{h} image is larger than the {MAX_TEXELS} texels accepted")
+        } else {
+            format!("OpenEXR image too large ({w}x{h}): its texels cannot be allocated")
+        });
     }
     Ok((w, h, texels))
 }

@@ -46,6 +46,7 @@ pub mod film;
 pub mod image_io;
 pub mod integrator;
 pub mod media;
+pub mod memory;
 pub mod optics;
 pub mod rng;
 pub mod sampling;

@@ -62,6 +62,9 @@ pub struct RenderStats {
     pub mean_luminance: f64,
     /// Samples that were NaN or infinite and were rejected before reaching the film.
     pub non_finite_samples: u64,
+    /// Pixel components of the image and the variance image that were NaN or infinite (a sum
+    /// that overflowed) and were written as 0 ([`crate::film::zero_non_finite`]).
+    pub non_finite_values: u64,
     /// False when the render was interrupted.
     pub complete: bool,
 }
@@ -70,7 +73,7 @@ impl RenderStats {
     /// The one-line summary printed at the end of a render.
     pub fn summary(&self) -> String {
         format!(
-            "{} {}x{} {} spp {} {}, {} thread{}: load {:.2} s, build {:.3} s, render {:.2} s, {} rays ({} traced; {:.2} Mrays/s), mean variance {:.3e}, efficiency {:.3e}, {} non-finite samples{}",
+            "{} {}x{} {} spp {} {}, {} thread{}: load {:.2} s, build {:.3} s, render {:.2} s, {} rays ({} traced; {:.2} Mrays/s), mean variance {:.3e}, efficiency {:.3e}, {} non-finite samples, {} non-finite pixel values written as 0{}",
             self.output,
             self.width,
             self.height,
@@ -88,6 +91,7 @@ impl RenderStats {
             self.mean_variance,
             self.efficiency,
             self.non_finite_samples,
+            self.non_finite_values,
             if self.complete { "" } else { " (PARTIAL: interrupted)" }
         )
     }

@@ -8,7 +8,9 @@
 //! * no file created (no image, no `*.tmp` leftover) and every input file byte-for-byte unchanged.
 //!
 //! Cases run on the pure-Rust BVH (`--accel bvh`); those marked `embree = true` run again on
-//! Embree when this build has it.
+//! Embree when this build has it. A case's `generate` names an input written into its folder
+//! before the run ([`generate`]: large or binary files), and `ulimit_v_kib` a limit on the
+//! program's address space (`ulimit -v`, set by `sh`).
 
 mod common;
 
@@ -40,6 +42,10 @@ struct Case {
     /// Also run on the Embree backend.
     #[serde(default)]
     embree: bool,
+    /// An input that [`generate`] writes into the case's folder.
+    generate: Option<String>,
+    /// Run under this limit on the address space, in KiB.
+    ulimit_v_kib: Option<u64>,
 }
 
 fn exit_one() -> i32 {
@@ -97,12 +103,24 @@ fn run_case(case: &Case, defaults: &[String], backend: &str) -> Vec<String> {
     copy_dir(&source, &dir);
     // Placeholder files keep otherwise empty folders in git; they are not inputs.
     let _ = std::fs::remove_file(dir.join(".keep"));
+    if let Some(what) = &case.generate {
+        generate(what, &dir);
+    }
     let before = snapshot(&dir);
 
     let mut args = vec!["render".to_string()];
     args.extend(case.args.clone().unwrap_or_else(|| defaults.to_vec()));
     args.extend(["--accel".to_string(), backend.to_string()]);
-    let o: Output = Command::new(env!("CARGO_BIN_EXE_specula"))
+    let mut command = match case.ulimit_v_kib {
+        None => Command::new(env!("CARGO_BIN_EXE_specula")),
+        Some(kib) => {
+            let mut sh = Command::new("sh");
+            sh.args(["-c", &format!("ulimit -v {kib} && exec \"$0\" \"$@\"")])
+                .arg(env!("CARGO_BIN_EXE_specula"));
+            sh
+        }
+    };
+    let o: Output = command
         .args(&args)
         .current_dir(&dir)
         .output()
@@ -193,6 +211,97 @@ fn every_case_fails_cleanly_on_the_bvh_backend() {
 #[test]
 fn embree_cases_fail_cleanly_on_the_embree_backend() {
     run_all("embree", true);
+}
+
+/// Writes the input `what` of a case into `dir`: files too large to commit, or binary.
+fn generate(what: &str, dir: &Path) {
+    let (name, bytes) = match what {
+        // A header claiming 16384² texels of ZIP (16 rows a block) with its offset table and
+        // no data: 8 KiB.
+        "exr_header_16k_zip" => ("sky.exr", exr(16384, 16384, 3, None)),
+        // The same uncompressed (a row a block): 128 KiB of offsets.
+        "exr_header_16k_raw" => ("sky.exr", exr(16384, 16384, 0, None)),
+        "exr_texels_3e38" => ("sky.exr", exr(4, 2, 0, Some([3e38; 3]))),
+        "exr_ones" => ("sky.exr", exr(4, 2, 0, Some([1.0; 3]))),
+        // Entities within roxmltree's limits (10 deep, 255 references from one): `b`, 255
+        // references to 255 characters, referred to 65000 times: 196 KB that expand to 4 GB.
+        "mpml_entity_bomb" => {
+            let text = format!(
+                "<?xml version=\"1.0\"?>\n<!DOCTYPE MPML [\n<!ENTITY a \"{}\">\n<!ENTITY b \"{}\">\n]>\n<MPML><Material name=\"{}\"/></MPML>\n",
+                "a".repeat(255),
+                "&a;".repeat(255),
+                "&b;".repeat(65000)
+            );
+            ("media.mpml", text.into_bytes())
+        }
+        other => panic!("no generator {other:?}"),
+    };
+    std::fs::write(dir.join(name), bytes).unwrap();
+}
+
+/// A scanline OpenEXR file of `w × h` texels with channels B, G, R (32-bit float),
+/// `compression` 0 (none, a row a block) or 3 (ZIP, 16 rows a block): with every texel
+/// `rgb` (uncompressed), or with only the header and a table of zero offsets.
+fn exr(w: i32, h: i32, compression: u8, rgb: Option<[f32; 3]>) -> Vec<u8> {
+    fn attr(out: &mut Vec<u8>, name: &str, kind: &str, data: &[u8]) {
+        for s in [name, kind] {
+            out.extend(s.as_bytes());
+            out.push(0);
+        }
+        out.extend((data.len() as i32).to_le_bytes());
+        out.extend(data);
+    }
+    let ints = |v: &[i32]| v.iter().flat_map(|i| i.to_le_bytes()).collect::<Vec<u8>>();
+    let mut channels = Vec::new();
+    for c in ["B", "G", "R"] {
+        channels.extend(c.as_bytes());
+        channels.push(0);
+        channels.extend(ints(&[2])); // FLOAT
+        channels.extend([0, 0, 0, 0]); // pLinear, reserved
+        channels.extend(ints(&[1, 1])); // sampling
+    }
+    channels.push(0);
+    let mut out = vec![0x76, 0x2f, 0x31, 0x01, 2, 0, 0, 0];
+    attr(&mut out, "channels", "chlist", &channels);
+    attr(&mut out, "compression", "compression", &[compression]);
+    attr(
+        &mut out,
+        "dataWindow",
+        "box2i",
+        &ints(&[0, 0, w - 1, h - 1]),
+    );
+    attr(
+        &mut out,
+        "displayWindow",
+        "box2i",
+        &ints(&[0, 0, w - 1, h - 1]),
+    );
+    attr(&mut out, "lineOrder", "lineOrder", &[0]);
+    attr(&mut out, "pixelAspectRatio", "float", &1f32.to_le_bytes());
+    attr(&mut out, "screenWindowCenter", "v2f", &[0; 8]);
+    attr(&mut out, "screenWindowWidth", "float", &1f32.to_le_bytes());
+    out.push(0);
+    let rows = if compression == 3 { 16 } else { 1 };
+    let blocks = (h + rows - 1) / rows;
+    let Some(rgb) = rgb else {
+        out.extend(std::iter::repeat_n(0u8, 8 * blocks as usize));
+        return out;
+    };
+    assert_eq!(compression, 0, "texels are written uncompressed");
+    let row: Vec<u8> = [rgb[2], rgb[1], rgb[0]]
+        .iter()
+        .flat_map(|c| std::iter::repeat_n(c.to_le_bytes(), w as usize).flatten())
+        .collect();
+    let block = |y: i32| [ints(&[y, row.len() as i32]), row.clone()].concat();
+    let start = out.len() + 8 * blocks as usize;
+    for y in 0..h {
+        let offset = (start + y as usize * block(y).len()) as u64;
+        out.extend(offset.to_le_bytes());
+    }
+    for y in 0..h {
+        out.extend(block(y));
+    }
+    out
 }
 
 /// The manifest and the folders agree: every folder has a case, every case a folder, names are
@@ -301,4 +410,70 @@ fn largest_spp_renders() {
         Ok(peak) => assert!(peak < 256 * 1024, "peak RSS {peak} KiB"),
         Err(stderr) => panic!("the render ended early: {stderr}"),
     }
+}
+
+/// Finite samples whose sum overflows (a diffuse albedo of 10²⁸ under a sky of 10¹⁰: samples of
+/// 10³⁸, four to a pixel): the image is written with those pixels' values as 0, and the
+/// summary line, a warning and the `--stats` JSON say how many — no `inf` reaches the file.
+#[test]
+fn overflowing_pixels_are_written_as_zero_and_counted() {
+    let dir = common::temp_dir("overflow");
+    std::fs::write(
+        dir.join("scene.toml"),
+        "[camera]\norigin = [0, 0, 2]\ntarget = [0, 0, 0]\nfov = 90\n\
+         [render]\nmax_depth = 1\nmode = \"rgb\"\n\
+         [background]\ncolor = [1e10, 1e10, 1e10]\n\
+         [[material]]\nname = \"hot\"\nkd = [1e28, 1e28, 1e28]\n\
+         [[sphere]]\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"hot\"\n",
+    )
+    .unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_specula"))
+        .args([
+            "render",
+            "scene.toml",
+            "--spp",
+            "4",
+            "--size",
+            "8x8",
+            "--accel",
+            "bvh",
+        ])
+        .args([
+            "-o",
+            "out.exr",
+            "--variance",
+            "var.exr",
+            "--stats",
+            "stats.json",
+        ])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let stats: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("stats.json")).unwrap()).unwrap();
+    let count = stats["non_finite_values"].as_u64().unwrap();
+    // Channels of the pixels that see the sphere, in the image and the variance image.
+    assert!(count > 0, "{count} non-finite values");
+    assert!(
+        err.contains(&format!(
+            "out.exr: {count} pixel values were not finite (a sum overflowed) and were written as 0"
+        )),
+        "{err}"
+    );
+    assert!(
+        err.contains(&format!("{count} non-finite pixel values written as 0")),
+        "{err}"
+    );
+    for image in ["out.exr", "var.exr"] {
+        let (_, _, px) = specula::film::read_exr(&dir.join(image)).unwrap();
+        assert!(
+            px.iter().all(|p| p.is_finite()),
+            "{image} holds a non-finite value"
+        );
+    }
+    let (_, _, px) = specula::film::read_exr(&dir.join("out.exr")).unwrap();
+    // The sky is seen around the sphere.
+    assert!(px.contains(&glam::Vec3::ZERO) && px.iter().any(|p| p.x > 1e9));
 }

@@ -85,7 +85,7 @@ struct RenderArgs {
     /// Traversal backend.
     #[arg(long, value_parser = named(&Backend::ALL, Backend::name))]
     accel: Option<Backend>,
-    /// Render threads (default: all cores).
+    /// Render threads (default: all cores; at most 16 per core).
     #[arg(long)]
     threads: Option<usize>,
     /// Random seed.
@@ -248,6 +248,9 @@ fn run_experiment(experiment: ExperimentCommand) -> Result<()> {
 }
 
 fn render(args: RenderArgs) -> Result<()> {
+    if let Some(n) = args.threads {
+        check_threads(n)?;
+    }
     let t_load = Instant::now();
     let mut scene = match &args.scene {
         Some(p) => Scene::load(p)?,
@@ -317,9 +320,6 @@ fn render(args: RenderArgs) -> Result<()> {
 
     let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(n) = args.threads {
-        if n == 0 {
-            bail!("--threads must be at least 1");
-        }
         pool = pool.num_threads(n);
     }
     let pool = pool.build().context("cannot start the render threads")?;
@@ -364,7 +364,19 @@ fn render(args: RenderArgs) -> Result<()> {
     );
     bar.finish_and_clear();
 
-    let pixels_out = out.film.pixels();
+    let mut pixels_out = out.film.pixels();
+    let mut variance_out = match args.variance {
+        Some(_) => Some(
+            out.film
+                .variance_image()
+                .context("the render kept no per-channel statistics")?,
+        ),
+        None => None,
+    };
+    let non_finite = film::zero_non_finite(&mut pixels_out)
+        + variance_out
+            .as_mut()
+            .map_or(0, |v| film::zero_non_finite(v));
     let secs = out.render_time.as_secs_f64();
     let mean = out.film.mean();
     let mean_variance = out.film.mean_variance();
@@ -393,6 +405,7 @@ fn render(args: RenderArgs) -> Result<()> {
         efficiency: specula::stats::efficiency(mean_variance, secs),
         mean_luminance: specula::spectrum::luminance(mean) as f64,
         non_finite_samples: out.rays.non_finite,
+        non_finite_values: non_finite,
         complete: out.complete,
     };
     let partial = (!out.complete).then(|| {
@@ -417,14 +430,12 @@ fn render(args: RenderArgs) -> Result<()> {
             seed: settings.seed,
         },
     )?;
-    if let Some(path) = &args.variance {
+    if let (Some(path), Some(variance)) = (&args.variance, &variance_out) {
         film::write_image_with(
             path,
             settings.width,
             settings.height,
-            &out.film
-                .variance_image()
-                .context("the render kept no per-channel statistics")?,
+            variance,
             PngOptions::default(),
             &film::Metadata {
                 partial: partial.clone(),
@@ -437,6 +448,12 @@ fn render(args: RenderArgs) -> Result<()> {
         stats.write_json(path)?;
     }
     if !args.quiet {
+        if non_finite > 0 {
+            eprintln!(
+                "specula: warning: {}: {non_finite} pixel values were not finite (a sum overflowed) and were written as 0",
+                output.display()
+            );
+        }
         eprintln!("specula: {}", stats.summary());
     }
     if let Some(done) = partial {
@@ -445,6 +462,26 @@ fn render(args: RenderArgs) -> Result<()> {
             output.display()
         );
         std::process::exit(EXIT_INTERRUPTED);
+    }
+    Ok(())
+}
+
+/// The most render threads `--threads` may ask for, per core: more only wait on each other (and
+/// tens of thousands take minutes to start, each with its own stack).
+const MAX_THREADS_PER_CORE: usize = 16;
+
+/// Refuses a `--threads` of 0, or of more than [`MAX_THREADS_PER_CORE`] times the cores.
+fn check_threads(n: usize) -> Result<()> {
+    if n == 0 {
+        bail!("--threads must be at least 1");
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+    let max = MAX_THREADS_PER_CORE * cores;
+    if n > max {
+        bail!(
+            "--threads {n} is more than {MAX_THREADS_PER_CORE} times the {cores} core{} of this machine (at most {max})",
+            if cores == 1 { "" } else { "s" }
+        );
     }
     Ok(())
 }

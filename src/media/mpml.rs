@@ -65,6 +65,13 @@ impl MediaLibrary {
 /// Parses a whole MPML document into a library; `file` names the input in errors.
 pub(crate) fn parse_library(text: &str, file: &Path) -> Result<MediaLibrary> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    if let Some(line) = entity_declaration_line(text) {
+        return Err(Error::parse(
+            file,
+            Some(line),
+            "entity declarations (<!ENTITY …>) are not allowed in MPML files: their expansion is unbounded",
+        ));
+    }
     let options = ParsingOptions {
         allow_dtd: true,
         nodes_limit: NODES_LIMIT,
@@ -79,6 +86,72 @@ pub(crate) fn parse_library(text: &str, file: &Path) -> Result<MediaLibrary> {
     })?;
     let reader = Reader { doc: &doc, file };
     reader.library()
+}
+
+/// The line (1-based) of the first entity declaration in the internal subset of the document
+/// type declaration of `text`, if there is one.
+///
+/// roxmltree refuses entity loops and references nested deeper than 10 or more than 255 from
+/// one reference, but a 260 KB file of references to entities of 255 references each expands
+/// to gigabytes; MPML has no use for entities, so their declarations are refused. Only the
+/// prolog is scanned (declarations cannot occur elsewhere): the XML declaration, comments and
+/// processing instructions, then the DOCTYPE, in which quoted literals, comments and
+/// processing instructions are skipped.
+fn entity_declaration_line(text: &str) -> Option<usize> {
+    let b = text.as_bytes();
+    let at = |i: usize, s: &str| b[i..].starts_with(s.as_bytes());
+    // The index just past the first `end` at or after `i` (the end of the text if none).
+    let past = |i: usize, end: &str| {
+        text[i..]
+            .find(end)
+            .map_or(text.len(), |k| i + k + end.len())
+    };
+    let mut i = 0;
+    loop {
+        while i < b.len() && b[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        if i >= b.len() {
+            return None;
+        } else if at(i, "<?") {
+            i = past(i, "?>");
+        } else if at(i, "<!--") {
+            i = past(i, "-->");
+        } else if at(i, "<!DOCTYPE") {
+            break;
+        } else {
+            return None;
+        }
+    }
+    let mut subset = false;
+    while i < b.len() {
+        match b[i] {
+            q @ (b'"' | b'\'') => {
+                i = b[i + 1..]
+                    .iter()
+                    .position(|&c| c == q)
+                    .map_or(b.len(), |k| i + 1 + k + 1);
+                continue;
+            }
+            b'[' => subset = true,
+            b']' => subset = false,
+            b'>' if !subset => return None,
+            b'<' if subset && at(i, "<!--") => {
+                i = past(i, "-->");
+                continue;
+            }
+            b'<' if subset && at(i, "<?") => {
+                i = past(i, "?>");
+                continue;
+            }
+            b'<' if subset && at(i, "<!ENTITY") => {
+                return Some(text[..i].matches('\n').count() + 1);
+            }
+            _ => {}
+        }
+        i += 1;
+    }
+    None
 }
 
 /// One `Interface` element before its side names are looked up.

@@ -223,10 +223,16 @@ pub struct MaterialSpec {
     pub name: String,
     #[serde(default = "default_illum")]
     pub illum: u8,
+    /// Colours are checked as an MTL file's are: finite and non-negative.
+    #[serde(default, deserialize_with = "colour")]
     pub kd: Option<[f32; 3]>,
+    #[serde(default, deserialize_with = "colour")]
     pub ks: Option<[f32; 3]>,
+    #[serde(default, deserialize_with = "colour")]
     pub ke: Option<[f32; 3]>,
+    #[serde(default, deserialize_with = "index_of_refraction")]
     pub ni: Option<f32>,
+    #[serde(default, deserialize_with = "dissolve")]
     pub d: Option<f32>,
     /// Use this MPML entry (material or interface) for the optical constants.
     pub medium: Option<String>,
@@ -234,6 +240,41 @@ pub struct MaterialSpec {
 
 fn default_illum() -> u8 {
     2
+}
+
+/// A material colour (`kd`, `ks`, `ke`): finite and non-negative, as in an MTL file. (The
+/// error carries the value's line; the TOML reader turns `1e39` into an infinity.)
+fn colour<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<[f32; 3]>, D::Error> {
+    let c = <[f32; 3]>::deserialize(d)?;
+    if c.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
+        return Err(serde::de::Error::custom(format!(
+            "colours must be finite and non-negative, found [{}, {}, {}]",
+            c[0], c[1], c[2]
+        )));
+    }
+    Ok(Some(c))
+}
+
+/// A material's `ni`: a positive index of refraction, as in an MTL file.
+fn index_of_refraction<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f32>, D::Error> {
+    let ni = f32::deserialize(d)?;
+    if !(ni.is_finite() && ni > 0.0) {
+        return Err(serde::de::Error::custom(format!(
+            "ni must be a positive index of refraction, found {ni}"
+        )));
+    }
+    Ok(Some(ni))
+}
+
+/// A material's `d` (dissolve): in [0, 1], as in an MTL file.
+fn dissolve<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f32>, D::Error> {
+    let v = f32::deserialize(d)?;
+    if !(0.0..=1.0).contains(&v) {
+        return Err(serde::de::Error::custom(format!(
+            "d (dissolve) must be in [0, 1], found {v}"
+        )));
+    }
+    Ok(Some(v))
 }
 
 /// A scale given as one number or per axis.
@@ -333,6 +374,56 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.starts_with("s.toml:3:"), "{e}");
+    }
+
+    #[test]
+    fn material_values_are_checked_as_in_mtl_files_at_their_line() {
+        for (line, want) in [
+            (
+                "ke = [inf, 0, 0]",
+                "colours must be finite and non-negative, found [inf, 0, 0]",
+            ),
+            (
+                "ke = [1e39, 0, 0]",
+                "colours must be finite and non-negative, found [inf, 0, 0]",
+            ),
+            (
+                "ke = [-1, 0, 0]",
+                "colours must be finite and non-negative, found [-1, 0, 0]",
+            ),
+            (
+                "kd = [nan, 0.5, 0.5]",
+                "colours must be finite and non-negative, found [NaN",
+            ),
+            (
+                "ks = [0, -0.5, 0]",
+                "colours must be finite and non-negative",
+            ),
+            (
+                "ni = 0",
+                "ni must be a positive index of refraction, found 0",
+            ),
+            (
+                "ni = nan",
+                "ni must be a positive index of refraction, found NaN",
+            ),
+            ("d = 1.5", "d (dissolve) must be in [0, 1], found 1.5"),
+        ] {
+            let text = format!("[[material]]\nname = \"a\"\n{line}\n");
+            let e = SceneFile::parse(&text, Path::new("s.toml"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.starts_with("s.toml:3: invalid scene: "), "{line}: {e}");
+            assert!(e.contains(want), "{line}: {e}");
+        }
+        let ok =
+            "[[material]]\nname = \"a\"\nke = [3, 0, 0]\nkd = [0.5, 0.5, 0.5]\nni = 1.5\nd = 1\n";
+        let m = &SceneFile::parse(ok, Path::new("s.toml")).unwrap().materials[0];
+        assert_eq!(
+            (m.ke, m.ni, m.d),
+            (Some([3.0, 0.0, 0.0]), Some(1.5), Some(1.0))
+        );
+        assert_eq!(m.ks, None);
     }
 
     #[test]

@@ -220,6 +220,110 @@ pub struct Scene {
     pub warnings: Vec<String>,
     /// Every input file the scene read (for the output-overwrites-input check).
     pub inputs: Vec<PathBuf>,
+    /// The brightest radiance the scene emits, for the bound after the exposure.
+    pub brightest: Brightest,
+}
+
+/// The brightest radiance a scene emits (emission, background, environment map times its
+/// intensity, sun), and where it comes from.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Brightest {
+    pub radiance: f32,
+    /// The file and the value: `scene.toml: material 'lamp' (ke [3, 3, 3])`.
+    pub source: String,
+}
+
+/// `x` as a message shows it: plainly where that is short, else in exponent notation (Rust
+/// writes 3e38 with all its 39 digits).
+fn num(x: f32) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-4..1e7).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// The largest radiance a scene may emit, after the environment's intensity and the exposure:
+/// far above any real HDR map (the sun's luminance is 1.6·10⁹ cd/m²), and small enough that
+/// nothing the film sums overflows f32 (3.4·10³⁸): a pixel's sum of up to 2³² samples, and the
+/// squares of a pass's samples in its variance, 10³² apiece, with room for the paths'
+/// throughput above 1 (roulette's weights).
+pub const MAX_RADIANCE: f32 = 1e16;
+
+impl Brightest {
+    /// The brightest of the scene's sources; an error naming the file and the value if one is
+    /// brighter than [`MAX_RADIANCE`]. `materials` pairs each material with the file that
+    /// defines it.
+    fn of<'a>(
+        materials: impl Iterator<Item = (&'a Material, &'a PathBuf)>,
+        environment: &Environment,
+        file: &SceneFile,
+        path: &Path,
+        base_dir: &Path,
+        sun: Option<&Sun>,
+    ) -> Result<Brightest> {
+        let v = |c: Vec3| format!("[{}, {}, {}]", num(c.x), num(c.y), num(c.z));
+        let mut sources: Vec<(f32, String)> = materials
+            .map(|(m, src)| {
+                let source = if src == path {
+                    format!("{}: material '{}' (ke {})", src.display(), m.name, v(m.ke))
+                } else {
+                    format!(
+                        "{}: material '{}' of its MTL file (Ke {})",
+                        src.display(),
+                        m.name,
+                        v(m.ke)
+                    )
+                };
+                (m.ke.max_element(), source)
+            })
+            .collect();
+        match environment {
+            Environment::Constant(c) => sources.push((
+                c.max_element(),
+                format!("{}: background.color {}", path.display(), v(*c)),
+            )),
+            Environment::Map(map) => {
+                let texels = &map.image().texels;
+                let (k, texel) = texels
+                    .iter()
+                    .map(|t| t[0].max(t[1]).max(t[2]))
+                    .enumerate()
+                    .fold((0, 0.0f32), |a, b| if b.1 > a.1 { b } else { a });
+                let w = map.image().width();
+                let env = file.background.environment.as_deref().unwrap_or_default();
+                sources.push((
+                    texel * map.intensity(),
+                    format!(
+                        "{}: texel ({}, {}) {} times background.intensity {}",
+                        base_dir.join(env).display(),
+                        k % w,
+                        k / w,
+                        num(texel),
+                        num(map.intensity())
+                    ),
+                ));
+            }
+        }
+        if let Some(sun) = sun {
+            sources.push((
+                sun.irradiance.max_element(),
+                format!("{}: sun.irradiance {}", path.display(), v(sun.irradiance)),
+            ));
+        }
+        let mut brightest = Brightest::default();
+        for (radiance, source) in sources {
+            if radiance.is_nan() || radiance > MAX_RADIANCE {
+                return Err(Error::invalid(format!(
+                    "{source}: radiance {radiance:e} is above the largest specula accepts ({MAX_RADIANCE:e}, so that sums over samples stay finite)"
+                )));
+            }
+            if radiance > brightest.radiance {
+                brightest = Brightest { radiance, source };
+            }
+        }
+        Ok(brightest)
+    }
 }
 
 /// A directional light.
@@ -251,16 +355,19 @@ pub struct SurfaceHit {
 struct MaterialTable {
     materials: Vec<Material>,
     by_name: HashMap<String, u32>,
+    /// Per material, the file that defines it (for messages about its values).
+    sources: Vec<PathBuf>,
 }
 
 impl MaterialTable {
-    fn add(&mut self, m: Material) -> u32 {
+    fn add(&mut self, m: Material, source: &Path) -> u32 {
         if let Some(&i) = self.by_name.get(&m.name) {
             return i;
         }
         let i = self.materials.len() as u32;
         self.by_name.insert(m.name.clone(), i);
         self.materials.push(m);
+        self.sources.push(source.to_path_buf());
         i
     }
 }
@@ -306,6 +413,7 @@ impl Scene {
         let mut table = MaterialTable {
             materials: Vec::new(),
             by_name: HashMap::new(),
+            sources: Vec::new(),
         };
         let mut scene_materials = HashMap::new();
         for spec in &file.materials {
@@ -320,18 +428,20 @@ impl Scene {
             Some(f) => (MediaLibrary::load(base_dir.join(f))?, true),
             None => (MediaLibrary::builtin(), false),
         };
+        // `mtl` holds the materials of the mesh file `mesh` (whose MTL libraries define them).
         let lookup = |table: &mut MaterialTable,
                       name: &str,
-                      mtl: &[mesh::MtlMaterial]|
+                      mtl: &[mesh::MtlMaterial],
+                      mesh: &Path|
          -> Result<u32> {
             if let Some(m) = scene_materials.get(name) {
-                return Ok(table.add(m.clone()));
+                return Ok(table.add(m.clone(), path));
             }
             if let Some(m) = mtl.iter().find(|m| m.name == name) {
-                return Ok(table.add(Material::from_mtl(m)));
+                return Ok(table.add(Material::from_mtl(m), mesh));
             }
             if let Some(r) = library.resolve(name) {
-                return Ok(table.add(Material::from_mpml(name, r.inside)));
+                return Ok(table.add(Material::from_mpml(name, r.inside), library.path()));
             }
             Err(err(format!(
                     "unknown material '{name}' (not in the scene's [[material]] tables, the mesh's MTL file or the MPML library {})",
@@ -368,9 +478,11 @@ impl Scene {
                 )));
             }
             mesh::transform_mesh(&mut loaded, m);
+            check_coordinates(&format!("mesh {}", spec.path), largest(&loaded.positions))
+                .map_err(err)?;
             let material_ids = match &spec.material {
                 Some(name) => {
-                    let id = lookup(&mut table, name, &loaded.materials)?;
+                    let id = lookup(&mut table, name, &loaded.materials, &mesh_path)?;
                     vec![id; loaded.indices.len()]
                 }
                 None => {
@@ -385,8 +497,9 @@ impl Scene {
                                         &mut table,
                                         &loaded.materials[*i].name.clone(),
                                         &loaded.materials,
+                                        &mesh_path,
                                     )?,
-                                    None => table.add(Material::default_diffuse()),
+                                    None => table.add(Material::default_diffuse(), &mesh_path),
                                 };
                                 cache.insert(*tm, id);
                                 id
@@ -419,7 +532,8 @@ impl Scene {
                     "sphere: centre must be finite and radius positive".into()
                 ));
             }
-            let material = lookup(&mut table, &s.material, &[])?;
+            check_coordinates("sphere", center.abs().max_element() + s.radius).map_err(err)?;
+            let material = lookup(&mut table, &s.material, &[], path)?;
             geometries.push(Geometry::Sphere(Sphere {
                 center,
                 radius: s.radius,
@@ -439,8 +553,9 @@ impl Scene {
                     "quad: corner and edges must be finite and the edges not parallel".into(),
                 ));
             }
-            let material = lookup(&mut table, &q.material, &[])?;
             let positions = vec![c, c + e1, c + e1 + e2, c + e2];
+            check_coordinates("quad", largest(&positions)).map_err(err)?;
+            let material = lookup(&mut table, &q.material, &[], path)?;
             geometries.push(Geometry::Mesh(TriMesh {
                 positions,
                 normals: Vec::new(),
@@ -450,7 +565,7 @@ impl Scene {
         }
 
         let mut warnings = Vec::new();
-        let mut materials = table.materials;
+        let (mut materials, sources) = (table.materials, table.sources);
         let media = resolve_media(&mut materials, &library, library_named, &mut warnings)
             .map_err(|e| err(e.to_string()))?;
         inputs.push(library.path().to_path_buf());
@@ -492,6 +607,7 @@ impl Scene {
                 cam
             }
         };
+        check_extent(&bounds, &camera).map_err(err)?;
         camera.validate().map_err(|e| err(e.to_string()))?;
         let environment = environment().map_err(|e| match e {
             Error::Invalid(msg) => err(msg),
@@ -524,6 +640,14 @@ impl Scene {
                 })
             }
         };
+        let brightest = Brightest::of(
+            materials.iter().zip(&sources),
+            &environment,
+            file,
+            path,
+            base_dir,
+            sun.as_ref(),
+        )?;
         let scene = Scene {
             geometries,
             materials,
@@ -537,8 +661,10 @@ impl Scene {
             unit_m: file.media.unit_m,
             warnings,
             inputs,
+            brightest,
         };
-        scene.validate_settings().map_err(|e| err(e.to_string()))?;
+        scene.check_settings().map_err(|e| err(e.to_string()))?;
+        scene.check_exposure()?;
         Ok(scene)
     }
 
@@ -557,9 +683,33 @@ impl Scene {
         Scene::build(&file, Path::new("."), path)
     }
 
-    /// Checks the render settings: a non-empty image, at least one sample, and a memory
-    /// estimate within bounds.
+    /// Checks the render settings: a non-empty image, at least one sample, a memory estimate
+    /// within bounds, and the scene's brightest radiance times 2^exposure within
+    /// [`MAX_RADIANCE`].
     pub fn validate_settings(&self) -> Result<()> {
+        self.check_settings()?;
+        self.check_exposure()
+    }
+
+    /// The brightest radiance times 2^exposure within [`MAX_RADIANCE`]; the error names the
+    /// file the radiance comes from.
+    fn check_exposure(&self) -> Result<()> {
+        let (b, exposure) = (&self.brightest, self.settings.exposure);
+        let scale = exposure.exp2();
+        if !exposure.is_finite() || !scale.is_finite() || b.radiance * scale <= MAX_RADIANCE {
+            // `check_settings` refuses an exposure whose scale is not finite.
+            return Ok(());
+        }
+        Err(Error::invalid(format!(
+            "{}: radiance {:e} at exposure {exposure} (times {scale:e}) is {:e}, above the largest specula accepts ({MAX_RADIANCE:e}, so that sums over samples stay finite)",
+            b.source,
+            b.radiance,
+            b.radiance * scale
+        )))
+    }
+
+    /// [`validate_settings`](Self::validate_settings) but the radiance.
+    fn check_settings(&self) -> Result<()> {
         let s = &self.settings;
         if s.width == 0 || s.height == 0 {
             return Err(Error::invalid(format!(
@@ -581,6 +731,15 @@ impl Scene {
                 MAX_PIXELS >> 20
             )));
         }
+        let bytes = px * render_bytes_per_pixel(s.variance_image);
+        crate::memory::check(bytes).map_err(|why| {
+            Error::invalid(format!(
+                "image size {}x{} would need about {} of memory, {why}",
+                s.width,
+                s.height,
+                crate::memory::size(bytes)
+            ))
+        })?;
         if s.split > MAX_SPLIT {
             return Err(Error::invalid(format!(
                 "split {} is too deep: splitting on n bounces can trace 2^n branches per camera ray (at most {MAX_SPLIT})",
@@ -589,6 +748,12 @@ impl Scene {
         }
         if !s.exposure.is_finite() {
             return Err(Error::invalid("exposure must be finite"));
+        }
+        if !s.exposure.exp2().is_finite() {
+            return Err(Error::invalid(format!(
+                "exposure {} is too large: 2^exposure must be a finite number (at most about 127 stops)",
+                s.exposure
+            )));
         }
         Ok(())
     }
@@ -768,12 +933,105 @@ fn resolve_media(
     Ok(media)
 }
 
+/// The largest coordinate magnitude a scene may have (vertices after their mesh's transform,
+/// spheres' centres plus radii, quads' corners, the camera's origin and target): 1/20 of where
+/// renders break down (docs/scene-format.md, "Numeric range"; `tests/numeric_range.rs`). A
+/// triangle's normal, `(p1 − p0) × (p2 − p0)` normalised, overflows f32 once the lengths of
+/// two edges multiply to more than 1.8·10¹⁹ (4.3·10⁹ each): the default scene scaled up stops
+/// agreeing with its unit-scale image when its ground quad is 7·10⁹ across, its coordinates
+/// 3.6·10⁹. Further on, squared radii overflow (1.8·10¹⁹), Embree aborts on an assertion and
+/// obvhs panics.
+pub const MAX_COORDINATE: f32 = 1e8;
+
+/// The least extent (largest side of the geometry's bounding box) of a scene with geometry:
+/// 1/14 of the smallest at which both backends render the default scene as at unit scale
+/// (7·10⁻⁴; at 4·10⁻⁴ the first pixels differ, and more below, on both backends alike).
+pub const MIN_EXTENT: f32 = 1e-2;
+
+/// How many times its extent a scene may lie from the origin (its geometry or the camera):
+/// rays leave a surface 1/32768 of the coordinates' magnitude away from it, which is then
+/// 1/32 of the scene's size; precision is lost gradually before (the two backends disagree on
+/// 0.1 % of the pixels of the default scene seen from 270 times its size, 1 % from 2700).
+pub const MAX_DISTANCE_IN_EXTENTS: f32 = 1024.0;
+
+/// The largest coordinate magnitude of `points`; infinite if one is not finite.
+fn largest(points: &[Vec3]) -> f32 {
+    points.iter().fold(0.0f32, |m, p| {
+        if p.is_finite() {
+            m.max(p.abs().max_element())
+        } else {
+            f32::INFINITY
+        }
+    })
+}
+
+/// Refuses `what` when its coordinates reach beyond [`MAX_COORDINATE`] (or are not finite:
+/// a transform that overflows).
+fn check_coordinates(what: &str, largest: f32) -> std::result::Result<(), String> {
+    if largest <= MAX_COORDINATE {
+        return Ok(());
+    }
+    let reach = if largest.is_finite() {
+        format!("reach {largest:e}")
+    } else {
+        "overflow".to_string()
+    };
+    Err(format!(
+        "{what}: coordinates {reach}, outside the range specula renders (at most {MAX_COORDINATE:e} in magnitude; see docs/scene-format.md)"
+    ))
+}
+
+/// Refuses a camera beyond [`MAX_COORDINATE`], and a scene with geometry smaller than
+/// [`MIN_EXTENT`] or lying more than [`MAX_DISTANCE_IN_EXTENTS`] times its extent from the
+/// origin, camera included.
+fn check_extent(bounds: &Bounds, camera: &Camera) -> std::result::Result<(), String> {
+    let reach = largest(&[camera.origin, camera.target]);
+    if !reach.is_finite() {
+        // `Camera::validate` names what is wrong.
+        return Ok(());
+    }
+    check_coordinates("camera", reach)?;
+    if bounds.is_empty() {
+        return Ok(());
+    }
+    let extent = bounds.diagonal().max_element();
+    if extent < MIN_EXTENT {
+        return Err(format!(
+            "the scene is {extent:e} across, outside the range specula renders (at least {MIN_EXTENT:e}; scale it up, and [media] unit_m down by as much; see docs/scene-format.md)"
+        ));
+    }
+    let far = reach.max(largest(&[bounds.min, bounds.max]));
+    if far > MAX_DISTANCE_IN_EXTENTS * extent {
+        return Err(format!(
+            "the scene is {extent:e} across but reaches {far:e} from the origin (with the camera), more than {MAX_DISTANCE_IN_EXTENTS} times its size: outside the range specula renders (move it towards the origin; see docs/scene-format.md)"
+        ));
+    }
+    Ok(())
+}
+
 /// The deepest splitting allowed (`render.split`): 2^24 branches per camera ray at most.
 pub const MAX_SPLIT: u32 = 24;
 
 /// Bytes of film memory per pixel (sums, counts and variance accumulators), for the memory
 /// estimate of absurd image sizes.
 pub const FILM_BYTES_PER_PIXEL: usize = 104;
+
+/// Bytes per pixel a render holds at its peak, to be checked against the memory there is
+/// ([`crate::memory::check`]): the film (its sums, counts and luminance statistics, and with
+/// `variance_image` the channels' statistics) and, as the image is written, its pixels, their
+/// 8-bit encoding, and the variance image.
+fn render_bytes_per_pixel(variance_image: bool) -> u64 {
+    use crate::film::{Welford, Welford3};
+    use std::mem::size_of;
+    let film = size_of::<Vec3>() + size_of::<u32>() + size_of::<Welford>();
+    let image = size_of::<Vec3>() + 3;
+    let variance = if variance_image {
+        size_of::<Welford3>() + size_of::<Vec3>()
+    } else {
+        0
+    };
+    (film + image + variance) as u64
+}
 
 fn bounds_of(geometries: &[Geometry]) -> Bounds {
     let mut b = Bounds::EMPTY;
