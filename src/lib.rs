@@ -48,6 +48,7 @@ pub mod image_io;
 mod input;
 pub mod integrator;
 pub mod media;
+pub mod memory;
 pub mod optics;
 pub mod rng;
 pub mod sampling;
