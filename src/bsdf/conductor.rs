@@ -65,7 +65,7 @@ impl Conductor {
         if wi.z <= 0.0 {
             return None;
         }
-        let pdf = mf.pdf_normal(wo, m) / (4.0 * wo.dot(m).abs());
+        let pdf = mf.pdf_reflection(wo, m);
         if pdf.is_nan() || pdf <= 0.0 || pdf.is_infinite() {
             return None;
         }
@@ -106,6 +106,6 @@ impl Conductor {
             return 0.0;
         }
         let m = (wo + wi).normalize();
-        mf.pdf_normal(wo, m) / (4.0 * wo.dot(m).abs())
+        mf.pdf_reflection(wo, m)
     }
 }

@@ -117,7 +117,7 @@ impl Dielectric {
             if !same_hemisphere(wo, wi) {
                 return None;
             }
-            let pdf = mf.pdf_normal(wo, m) / (4.0 * wo_m.abs()) * r;
+            let pdf = mf.pdf_reflection(wo, m) * r;
             let value = self.reflection(mf, wo, wi, m, f);
             (wi, 1.0, pdf, value)
         } else {
@@ -224,7 +224,7 @@ impl Dielectric {
         };
         let r = fresnel_dielectric(wo.dot(m).abs(), wo.z > 0.0, self.eta)[self.hero];
         if reflect {
-            mf.pdf_normal(wo, m) / (4.0 * wo.dot(m).abs()) * r
+            mf.pdf_reflection(wo, m) * r
         } else {
             let denom = (wi.dot(m) + wo.dot(m) / eta).powi(2);
             mf.pdf_normal(wo, m) * wi.dot(m).abs() / denom * (1.0 - r)

@@ -137,6 +137,13 @@ impl Microfacet {
         self.visible_d(w, m)
     }
 
+    /// The solid-angle density of wi = reflect(wo, m) for a normal m drawn by
+    /// [`sample_normal`](Self::sample_normal): **D_wo(m) / (4 |wo·m|)**, the half vector's
+    /// density times the Jacobian of the reflection.
+    pub fn pdf_reflection(&self, wo: Vec3, m: Vec3) -> f32 {
+        self.pdf_normal(wo, m) / (4.0 * wo.dot(m).abs())
+    }
+
     /// A microfacet normal (upper hemisphere) visible from the direction `w` (either side;
     /// the sample is for the side `w` is on, mirrored to z > 0).
     pub fn sample_normal(&self, w: Vec3, u: Vec2) -> Vec3 {

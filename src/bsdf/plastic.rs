@@ -102,7 +102,7 @@ fn directional_reflectance(eta: f32, microfacet: Option<Microfacet>, mu: f32) ->
             let u = Vec2::new((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
             let m = mf.sample_normal(wo, u);
             let wi = reflect_about(wo, m);
-            let pdf = mf.pdf_normal(wo, m) / (4.0 * wo.dot(m).abs());
+            let pdf = mf.pdf_reflection(wo, m);
             if wi.z <= 0.0 || pdf <= 0.0 || !pdf.is_finite() {
                 continue;
             }
@@ -261,7 +261,7 @@ impl Plastic {
         let mut pdf = (1.0 - ps) * wi.z * FRAC_1_PI;
         if let Some(mf) = self.coating.microfacet {
             let m = (wo + wi).normalize();
-            pdf += ps * mf.pdf_normal(wo, m) / (4.0 * wo.dot(m).abs());
+            pdf += ps * mf.pdf_reflection(wo, m);
         }
         pdf
     }
