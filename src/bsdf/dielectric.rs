@@ -81,9 +81,15 @@ impl Dielectric {
 
     fn sample_smooth(&self, wo: Vec3, u_lobe: f32) -> Option<BsdfSample> {
         let outside = wo.z > 0.0;
-        let f = fresnel_dielectric(wo.z.abs(), outside, self.eta);
+        let refracted = refract_about(wo, Vec3::Z, self.eta[self.hero]);
+        // Where the hero cannot refract (total internal reflection by its Snell's law, even
+        // where rounding leaves its F a little below 1), every lane reflects all.
+        let f = match refracted {
+            Some(_) => fresnel_dielectric(wo.z.abs(), outside, self.eta),
+            None => Vec4::ONE,
+        };
         let r = f[self.hero];
-        if u_lobe < r || r >= 1.0 {
+        let Some((wi, eta)) = refracted.filter(|_| u_lobe >= r && r < 1.0) else {
             return Some(BsdfSample {
                 weight: f * self.reflect_tint / r,
                 wi: reflect_z(wo),
@@ -91,8 +97,7 @@ impl Dielectric {
                 lobe: Lobe::REFLECTION | Lobe::SPECULAR,
                 eta: 1.0,
             });
-        }
-        let (wi, eta) = refract_about(wo, Vec3::Z, self.eta[self.hero])?;
+        };
         let etap = self.eta_along(outside);
         Some(BsdfSample {
             weight: (Vec4::ONE - f) * self.transmit_tint / (etap * etap * (1.0 - r)),
@@ -101,6 +106,37 @@ impl Dielectric {
             lobe: Lobe::TRANSMISSION | Lobe::SPECULAR,
             eta,
         })
+    }
+
+    /// Both lobes of a smooth interface with their full weights: reflection F·tint, and
+    /// (unless the hero is totally reflected) refraction (1 − F)·tint / η'², η' = η_t/η_i.
+    pub fn branches(&self, wo: Vec3) -> [Option<BsdfSample>; 2] {
+        if wo.z == 0.0 {
+            return [None, None];
+        }
+        let outside = wo.z > 0.0;
+        let f = fresnel_dielectric(wo.z.abs(), outside, self.eta);
+        let refracted = refract_about(wo, Vec3::Z, self.eta[self.hero]);
+        // Where the hero cannot refract, neither can a lane: all of it is reflected.
+        let r = if refracted.is_none() { Vec4::ONE } else { f };
+        let reflection = BsdfSample {
+            weight: r * self.reflect_tint,
+            wi: reflect_z(wo),
+            pdf: 1.0,
+            lobe: Lobe::REFLECTION | Lobe::SPECULAR,
+            eta: 1.0,
+        };
+        let refraction = refracted.map(|(wi, eta)| {
+            let etap = self.eta_along(outside);
+            BsdfSample {
+                weight: (Vec4::ONE - f) * self.transmit_tint / (etap * etap),
+                wi,
+                pdf: 1.0,
+                lobe: Lobe::TRANSMISSION | Lobe::SPECULAR,
+                eta,
+            }
+        });
+        [Some(reflection), refraction]
     }
 
     fn sample_rough(&self, mf: &Microfacet, wo: Vec3, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {

@@ -186,6 +186,18 @@ impl Bsdf {
         }
     }
 
+    /// For a BSDF of two delta lobes (a smooth dielectric, a thin dielectric): both, each
+    /// with its full weight f·|cos θ_i| (not divided by a probability of choosing it), so that
+    /// following both is the course's splitting **L = R L_r + (η_i/η_t)² (1 − R) L_t**.
+    /// `None` for every other BSDF (one sampled direction estimates it).
+    pub fn delta_branches(&self, wo: Vec3) -> Option<[Option<BsdfSample>; 2]> {
+        match self {
+            Bsdf::Dielectric(b) if b.microfacet.is_none() => Some(b.branches(wo)),
+            Bsdf::ThinDielectric(b) => Some(b.branches(wo)),
+            _ => None,
+        }
+    }
+
     /// Every lobe this BSDF has.
     pub fn lobes(&self) -> Lobe {
         match self {
@@ -267,6 +279,15 @@ impl SurfaceBsdf {
                 Vec3::new(wo.x, wo.y, wo.z * flip),
                 Vec3::new(wi.x, wi.y, wi.z * flip),
             )
+    }
+
+    /// [`Bsdf::delta_branches`] of an opaque surface; `None` where a mask lets light through
+    /// (its pass-through and the inner BSDF are sampled as one).
+    pub fn delta_branches(&self, wo: Vec3) -> Option<[Option<BsdfSample>; 2]> {
+        if self.opacity < 1.0 || (self.two_sided && wo.z < 0.0) {
+            return None;
+        }
+        self.bsdf.delta_branches(wo)
     }
 
     pub fn lobes(&self) -> Lobe {

@@ -122,13 +122,30 @@ fn sampling_matches_the_pdf_by_chi2() {
     let cases = cases();
     // Šidák: the whole family of tests fails by chance with probability 1 %.
     let alpha = 1.0 - 0.99f64.powf(1.0 / cases.len() as f64);
-    let failures: Vec<String> = cases
+    let results: Vec<(String, chi2::Chi2)> = cases
         .par_iter()
         .enumerate()
-        .filter_map(|(i, (name, bsdf, wo))| {
-            let r = chi2::test(bsdf, *wo, 100_000, 1000 + i as u64);
-            (r.p_value < alpha).then(|| format!("{name}: {r:?}"))
+        .map(|(i, (name, bsdf, wo))| {
+            (
+                name.clone(),
+                chi2::test(bsdf, *wo, 100_000, 1000 + i as u64),
+            )
         })
+        .collect();
+    write_table(
+        "chi2",
+        &format!("| case | p-value |\n|---|---|\n{}", {
+            let rows: Vec<String> = results
+                .iter()
+                .map(|(name, r)| format!("| {name} | {:.3} |", r.p_value))
+                .collect();
+            rows.join("\n")
+        }),
+    );
+    let failures: Vec<String> = results
+        .iter()
+        .filter(|(_, r)| r.p_value < alpha)
+        .map(|(name, r)| format!("{name}: {r:?}"))
         .collect();
     assert!(
         failures.is_empty(),
@@ -267,6 +284,10 @@ fn albedo_is_at_most_one() {
         "thin dielectric".into(),
         SurfaceBsdf::plain(Bsdf::ThinDielectric(ThinDielectric::new(Vec4::splat(1.5)))),
     ));
+    let mut table = vec![
+        "| BSDF | θ_o | side | albedo (max over lanes) |".to_string(),
+        "|---|---|---|---|".to_string(),
+    ];
     for (name, bsdf) in configs {
         for &theta in &THETAS {
             for side in [1.0f32, -1.0] {
@@ -289,6 +310,10 @@ fn albedo_is_at_most_one() {
                     }
                 }
                 let albedo = sum / n as f32;
+                table.push(format!(
+                    "| {name} | {theta}° | {side} | {:.4} |",
+                    albedo.max_element()
+                ));
                 assert!(
                     albedo.max_element() <= 1.01,
                     "{name} θ={theta} side {side}: albedo {albedo}"
@@ -300,6 +325,7 @@ fn albedo_is_at_most_one() {
             }
         }
     }
+    write_table("albedo", &table.join("\n"));
 }
 
 /// Heitz's weak white furnace: the density of visible normals integrates to 1 over the
@@ -369,5 +395,14 @@ fn smooth_lobes_are_the_course_estimators() {
     for u in [0.0, 0.5, 0.999] {
         let s = glass.sample(inside, u, Vec2::ZERO).unwrap();
         assert!(s.lobe.contains(Lobe::REFLECTION) && s.wi.z < 0.0);
+    }
+}
+
+/// Writes a Markdown table of a test's figures to `$SPECULA_BSDF_TABLES/<name>.md` when that
+/// variable names a folder (for the validation figures in the docs); nothing otherwise.
+fn write_table(name: &str, table: &str) {
+    if let Some(dir) = std::env::var_os("SPECULA_BSDF_TABLES") {
+        let path = std::path::Path::new(&dir).join(format!("{name}.md"));
+        std::fs::write(&path, format!("{table}\n")).unwrap();
     }
 }

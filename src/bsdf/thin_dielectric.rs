@@ -29,6 +29,29 @@ impl ThinDielectric {
         2.0 * r / (Vec4::ONE + r)
     }
 
+    /// Both lobes with their full weights R' and T' = 1 − R'.
+    pub fn branches(&self, wo: Vec3) -> [Option<BsdfSample>; 2] {
+        if wo.z == 0.0 {
+            return [None, None];
+        }
+        let r = self.reflectance(wo.z);
+        let lobe = |weight, wi, lobe| BsdfSample {
+            weight,
+            wi,
+            pdf: 1.0,
+            lobe,
+            eta: 1.0,
+        };
+        [
+            Some(lobe(r, reflect_z(wo), Lobe::REFLECTION | Lobe::SPECULAR)),
+            Some(lobe(
+                Vec4::ONE - r,
+                -wo,
+                Lobe::TRANSMISSION | Lobe::SPECULAR,
+            )),
+        ]
+    }
+
     pub fn sample(&self, wo: Vec3, u_lobe: f32) -> Option<BsdfSample> {
         if wo.z == 0.0 {
             return None;

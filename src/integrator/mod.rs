@@ -18,6 +18,7 @@
 //! wavelength samples' colour noise.
 
 pub mod path;
+pub mod termination;
 
 use crate::accel::{Hit, Ray, Traverse};
 use crate::camera::FilmMask;

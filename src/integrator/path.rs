@@ -18,30 +18,24 @@
 //! the path's next rays ([`Segment`]s, carrying their full throughput from the camera) for the
 //! next wave. A split dielectric queues both branches, so splitting needs no recursion.
 //!
-//! Depth counts bounces: the camera ray has depth 0 and the rays leaving the `d`-th surface hit
-//! depth `d + 1`. At a hit of depth `d`:
-//! * `d < split`: **splitting** — a dielectric follows both reflection and refraction, weighted
-//!   by R and (n_i/n_t)²(1 − R); metals, mirrors and diffuse surfaces follow their one
-//!   direction weighted by their reflectance;
-//! * `d ≥ split`, roulette on: **Russian roulette** — a dielectric reflects with probability
-//!   p = R (the lanes' mean where they differ), else refracts, each weighted by its event weight
-//!   over its probability (1 when R is the same in every lane); a metal continues with
-//!   p = mean(R), weight R/p; an absorbing segment survives with p = luminance of its
-//!   transmittance, weight Tr/p; diffuse surfaces and mirrors with p = max(albedo);
-//! * `d ≥ split`, roulette off: the path ends here.
-//!
-//! Paths also end at `max_depth`.
+//! Every material is shaded by one step ([`PathTracer::shade`]): the material builds its BSDF
+//! for the path's lanes ([`Material::bsdf`](crate::scene::Material::bsdf)), the step lights
+//! it by the sun where it has a non-delta lobe, then follows it as the one termination policy
+//! says ([`termination`](super::termination): splitting on the first bounces, Russian roulette
+//! after them, `max_depth`).
 
+use super::termination::{self, Termination};
 use crate::accel::Hit;
 use crate::accel::{Ray, Traverse};
+use crate::bsdf::{BsdfSample, Frame, SurfaceBsdf};
 use crate::integrator::RayCounts;
 use crate::optics;
 use crate::rng::Rng;
-use crate::sampling::cosine_hemisphere;
-use crate::scene::{Mode, RenderSettings, Scene, Surface, SurfaceHit};
+use crate::scene::{Material, Mode, RenderSettings, Scene, SideIndices, Surface, SurfaceHit};
+pub use crate::spectrum::Colour;
 use crate::spectrum::LUMINANCE;
 use crate::spectrum::{lanes::hero_lane, LaneSample, LaneTable};
-use glam::{Vec3, Vec3A, Vec4};
+use glam::{Vec2, Vec3, Vec3A, Vec4};
 use num_complex::Complex64;
 
 /// Index of the air medium in [`Scene::media`].
@@ -263,10 +257,7 @@ pub fn travelled_media(scene: &Scene) -> Vec<bool> {
         *air = true;
     }
     for m in &scene.materials {
-        if matches!(
-            m.surface,
-            Surface::Dielectric | Surface::AbsorbingDielectric
-        ) {
+        if m.surface.is_interface() {
             for id in [m.inside, m.outside] {
                 if let Some(t) = travelled.get_mut(id as usize) {
                     *t = true;
@@ -361,16 +352,6 @@ impl<'a> PathMedia<'a> {
     }
 }
 
-/// How RGB inputs become lane values, and which lanes carry radiance.
-#[derive(Debug, Clone, Copy)]
-pub enum Colour<'a> {
-    /// Lanes are R, G, B (lane 3 unused): RGB inputs are used as they are.
-    Rgb,
-    /// Lanes are the four wavelengths of a [`LaneSample`] (quarter order): reflectance-type
-    /// RGB becomes a bounded spectrum and illuminant-type RGB a spectrum × D65 ([`LaneTable`]).
-    Spectral(&'a LaneTable, LaneSample),
-}
-
 /// The per-path state of a batch that shading reads and updates, indexed by a segment's
 /// [`path`](Segment::path).
 pub struct Paths<'a> {
@@ -394,9 +375,7 @@ pub struct PathTracer<'a, 'm, T: Traverse> {
     /// Spectral mode: the spectra at the paths' wavelengths.
     lane_table: Option<&'a LaneTable>,
     paths: Paths<'a>,
-    max_depth: u32,
-    split: u32,
-    roulette: bool,
+    policy: Termination,
     /// Offset scale for spawned rays (see [`spawn_offset`]).
     offset_floor: f32,
     counts: &'a mut RayCounts,
@@ -498,33 +477,6 @@ fn lift(p: Vec3A, side: Vec3A, floor: f32) -> Vec3A {
     spawn_offset(p.into(), floor) * side
 }
 
-/// The unit normal `n` turned to the side a ray arriving along `d` comes from, and
-/// cos θ_i = −d·n with it, from `d_n` = d·n.
-#[inline]
-fn facing(n: Vec3A, d_n: f32) -> (Vec3A, f32) {
-    if d_n < 0.0 {
-        (n, -d_n)
-    } else {
-        (-n, d_n)
-    }
-}
-
-/// Mirror reflection of a ray arriving along `d` about the shading normal, or about the
-/// geometric normal where the shading normal would send it below the surface; and, as the ray
-/// to continue, that direction leaving `sh.p` on the incident side of the geometric surface.
-#[inline]
-fn reflect_off(d: Vec3, sh: &SurfaceHit, floor: f32) -> Ray {
-    let d = Vec3A::from(d);
-    let (ng, cos_ng) = facing(sh.ng, d.dot(sh.ng));
-    let r = optics::reflect_arriving(d, sh.ns, -d.dot(sh.ns));
-    let dir = if r.dot(ng) > 0.0 {
-        r
-    } else {
-        optics::reflect_arriving(d, ng, cos_ng)
-    };
-    Ray::new((sh.p + lift(sh.p, ng, floor)).into(), dir.into())
-}
-
 /// The lanes that carry radiance at the start of a path: R, G, B in RGB mode (lane 3 unused),
 /// all four wavelengths in spectral mode.
 #[inline]
@@ -556,9 +508,11 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
             media,
             lane_table,
             paths,
-            max_depth: settings.max_depth,
-            split: settings.split,
-            roulette: settings.roulette,
+            policy: Termination {
+                max_depth: settings.max_depth,
+                split: settings.split,
+                roulette: settings.roulette,
+            },
             offset_floor,
             counts,
             out,
@@ -573,30 +527,6 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
     #[inline]
     fn rng(&mut self) -> &mut Rng {
         &mut self.paths.rngs[self.path as usize]
-    }
-
-    /// Illuminant-type RGB (environment, emission, lights) as lane values.
-    #[inline]
-    fn illuminant(&self, rgb: Vec3) -> Vec4 {
-        match self.colour {
-            Colour::Rgb => Vec4::from((rgb, 0.0)),
-            Colour::Spectral(table, ref s) => table.illuminant(s, rgb),
-        }
-    }
-
-    /// Reflectance-type RGB (albedo, mirror tint) as lane values.
-    #[inline]
-    fn albedo(&self, rgb: Vec3) -> Vec4 {
-        match self.colour {
-            Colour::Rgb => Vec4::from((rgb, 0.0)),
-            Colour::Spectral(table, ref s) => table.albedo(s, rgb),
-        }
-    }
-
-    /// The mean of `v` over the active lanes.
-    #[inline]
-    fn mean_active(&self, v: Vec4) -> f32 {
-        (v * self.active).element_sum() / self.active.element_sum()
     }
 
     /// Queues a continuation ray of this path for the next wave.
@@ -665,17 +595,16 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
                     .to_array()
                     .map(|s| optics::beer_lambert(s as f64, d as f64) as f32),
             );
-            if depth >= self.split && self.roulette {
-                // Survive with p = the luminance of Tr (RGB) or its lane mean (spectral).
-                let p = match self.colour {
-                    Colour::Rgb => LUMINANCE.dot(tr.truncate()),
-                    Colour::Spectral(..) => self.mean_active(tr),
-                }
-                .clamp(0.0, 1.0);
-                if p <= 0.0 || self.rng().uniform() >= p {
+            if self.policy.roulette && !self.policy.splits(depth) {
+                let luminance = match self.colour {
+                    Colour::Rgb => Some(Vec4::from((LUMINANCE, 0.0))),
+                    Colour::Spectral(..) => None,
+                };
+                let p = termination::transmittance_survival(tr, self.active, luminance);
+                let Some(f) = termination::roulette(p, self.rng()) else {
                     return Vec4::ZERO;
-                }
-                beta *= tr / p;
+                };
+                beta *= tr * f;
             } else {
                 beta *= tr;
             }
@@ -683,242 +612,230 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         let material = &self.scene.materials[sh.material as usize];
         let mut total = Vec4::ZERO;
         if material.ke != Vec3::ZERO {
-            total += beta * self.illuminant(material.ke) * self.active;
+            total += beta * self.colour.illuminant(material.ke) * self.active;
         }
-        if depth >= self.max_depth || (!self.roulette && depth >= self.split) {
+        if !self.policy.scatters(depth) {
             return total;
         }
         let at = Arrival { depth, stack, beta };
-        let direct = match material.surface {
-            Surface::Diffuse => self.diffuse(ray, &sh, material.kd, at),
-            Surface::Mirror => {
-                let next = reflect_off(ray.dir, &sh, self.offset_floor);
-                let ks = self.albedo(material.ks);
-                self.continue_with(ks, next, at);
-                Vec4::ZERO
-            }
-            Surface::Metal => {
-                self.metal(ray, &sh, at);
-                Vec4::ZERO
-            }
-            Surface::Dielectric | Surface::AbsorbingDielectric => {
-                self.dielectric(ray, &sh, at);
-                Vec4::ZERO
-            }
-        };
-        total += beta * direct;
+        total += beta * self.scatter(ray, &sh, material, at);
         total
     }
 
-    /// Queues the path's continuation `ray` (of `kind`, in the media `stack`) with throughput
-    /// `at.beta × weight` (`weight`: the event's weight over its probability); nothing if that
-    /// is zero.
-    #[inline]
-    fn follow(&mut self, at: Arrival, kind: RayKind, ray: Ray, weight: Vec4, stack: MediaStack) {
-        let weight = at.beta * weight;
-        if weight != Vec4::ZERO {
-            let seg = Segment {
-                path: self.path,
-                depth: at.depth + 1,
-                stack,
-                weight,
-            };
-            self.push(kind, seg, ray);
-        }
-    }
-
-    /// Follows a single continuation `ray` with reflectance `albedo`: weighted by it before the
-    /// split depth, by roulette with p = max(albedo) after.
-    fn continue_with(&mut self, albedo: Vec4, ray: Ray, at: Arrival) {
-        let mut w = albedo * self.active;
-        if at.depth >= self.split {
-            let p = w.max_element().min(1.0);
-            if p <= 0.0 || self.rng().uniform() >= p {
-                return;
-            }
-            w /= p;
-        }
-        self.follow(at, RayKind::Reflection, ray, w, at.stack);
-    }
-
-    /// Lambertian reflection: the sun (with a shadow ray), returned as the radiance the vertex
-    /// adds, and one cosine-weighted bounce.
-    fn diffuse(&mut self, ray: &Ray, sh: &SurfaceHit, kd: Vec3, at: Arrival) -> Vec4 {
-        // Shade on the side the ray arrives from.
-        let (ns, ng) = (Vec3::from(sh.ns), Vec3::from(sh.ng));
-        let n = if ns.dot(ray.dir) < 0.0 { ns } else { -ns };
-        let ng = if ng.dot(n) < 0.0 { -ng } else { ng };
-        let albedo = self.albedo(kd);
-        let mut direct = Vec4::ZERO;
-        if let Some(sun) = &self.scene.sun {
-            let cos = n.dot(sun.direction);
-            if cos > 0.0 && ng.dot(sun.direction) > 0.0 {
-                self.counts.shadow += 1;
-                let shadow = spawn(sh.p.into(), ng, sun.direction, self.offset_floor);
-                if !self.accel.occluded(&shadow) {
-                    direct = albedo
-                        * self.illuminant(sun.irradiance)
-                        * (cos / std::f32::consts::PI)
-                        * self.active;
-                }
-            }
-        }
-        let (u1, u2) = self.rng().uniform2();
-        let mut dir = cosine_hemisphere(n, u1, u2);
-        if dir.dot(ng) <= 0.0 {
-            // A shading normal tilted past the geometric one sent the sample below the surface:
-            // mirror it across the geometric tangent plane.
-            dir = (dir - 2.0 * dir.dot(ng) * ng).normalize();
-        }
-        let ray = spawn(sh.p.into(), sh.ng.into(), dir, self.offset_floor);
-        self.continue_with(albedo, ray, at);
-        direct
-    }
-
-    /// A metal: Fresnel reflectance of the complex index R(λ), reflection only.
-    fn metal(&mut self, ray: &Ray, sh: &SurfaceHit, at: Arrival) {
-        let material = &self.scene.materials[sh.material as usize];
-        let (from, inside) = (at.stack.current(), material.inside);
-        let (ni, ki) = {
-            let m = self.media.get(from);
-            (m.n, m.k)
-        };
-        let (nt, kt) = {
-            let m = self.media.get(inside);
-            (m.n, m.k)
-        };
-        let cos_i = sh.ns.dot(ray.dir.into()).abs().min(1.0);
-        let r = if ki == Vec4::ZERO {
-            // Seen from a non-absorbing medium (air): the real closed form, all lanes at once.
-            optics::fresnel_conductor(cos_i, nt / ni, kt / ni)
-        } else {
-            let eta_i = *self.media.get(from);
-            let eta_t = *self.media.get(inside);
-            Vec4::from_array(std::array::from_fn(|l| {
-                optics::fresnel_complex(cos_i as f64, eta_i.eta(l), eta_t.eta(l)).r as f32
-            }))
-        };
-        let next = reflect_off(ray.dir, sh, self.offset_floor);
-        let mut w = r * self.albedo(material.ks) * self.active;
-        if at.depth >= self.split {
-            // Roulette: continue with p = mean(R), weight R/p.
-            let p = self.mean_active(w).min(1.0);
-            if p <= 0.0 || self.rng().uniform() >= p {
-                return;
-            }
-            w /= p;
-        }
-        self.follow(at, RayKind::Reflection, next, w, at.stack);
-    }
-
-    /// A dielectric interface: Fresnel reflection and refraction between the media on its
-    /// two sides, radiance scaled by (n_i/n_t)² on refraction.
-    /// Split branches are queued with the throughput from the camera to this vertex times their
-    /// own weights.
-    fn dielectric(&mut self, ray: &Ray, sh: &SurfaceHit, at: Arrival) {
-        let Arrival { depth, stack, beta } = at;
-        let material = &self.scene.materials[sh.material as usize];
-        // In SIMD registers; the ray arrives along d (wo = −d).
-        let d = Vec3A::from(ray.dir);
-        let (ng, ns) = (sh.ng, sh.ns);
-        let (d_ng, d_ns) = (d.dot(ng), d.dot(ns));
+    /// The shading step of every material at a hit: builds the BSDF for the path's lanes in
+    /// the shading frame, lights it by the sun (returned: the radiance the vertex adds, per
+    /// unit throughput), and queues the continuations the termination policy allows.
+    fn scatter(&mut self, ray: &Ray, sh: &SurfaceHit, material: &'a Material, at: Arrival) -> Vec4 {
+        let d = ray.dir;
+        let ng = Vec3::from(sh.ng);
+        let d_ng = d.dot(ng);
         let entering = d_ng < 0.0;
+        let stack = at.stack;
         let from = stack.current();
-        let (next_stack, to) = if entering {
+        // The media after a transmission, and those on the two sides.
+        let (through, to) = if !material.surface.is_interface() {
+            (stack, from)
+        } else if entering {
             (stack.entered(material.inside), material.inside)
         } else {
             stack.left(material.outside)
         };
-        // The real indices per lane, and whether they differ between lanes.
-        let (ni_lanes, di) = {
-            let m = self.media.get(from);
-            (m.n, m.dispersive)
-        };
-        let (nt_lanes, dt) = {
-            let m = self.media.get(to);
-            (m.n, m.dispersive)
-        };
-        // Dispersion in spectral mode: the refracted direction depends on the wavelength, so
-        // only the hero wavelength can follow it (pbrt-v4's "terminate secondary").
-        if di || dt {
-            if let Colour::Spectral(_, ref s) = self.colour {
-                // The render loop then counts the hero's lane alone, 4 times (pbrt-v4's
-                // `TerminateSecondary` quartering its pdf).
-                self.active = hero_lane(s);
-            }
-        }
-        // The direction follows the mean real index ratio of the active lanes (one lane once
-        // terminated; in RGB mode the three channels share a direction).
-        let eta = (nt_lanes * self.active).element_sum() / (ni_lanes * self.active).element_sum();
-        let inv_eta = (eta > 0.0 && eta.is_finite()).then(|| 1.0 / eta);
-        // Normals on the incident side (towards wo): geometric, and shading if it is consistent
-        // — its reflection must stay on the incident side of the geometric surface and its
-        // refraction cross it; otherwise (an interpolated normal far from the facet's) the
-        // geometric normal is used, so the media stack always matches the side the ray is on.
-        // (cos θ_i = wo·n = −d·n on the incident side.)
-        let ((ng, cos_ng), (ns, cos_ns)) = (facing(ng, d_ng), facing(ns, d_ns));
-        let reflected_ns = optics::reflect_arriving(d, ns, cos_ns);
-        let refracted_ns = inv_eta.and_then(|inv| optics::refract_arriving(d, ns, cos_ns, inv));
-        let consistent = reflected_ns.dot(ng) > 0.0 && refracted_ns.is_none_or(|t| t.dot(ng) < 0.0);
-        let (cos_i, reflected_dir, refracted) = if consistent {
-            (cos_ns, reflected_ns, refracted_ns)
-        } else {
-            (
-                cos_ng,
-                optics::reflect_arriving(d, ng, cos_ng),
-                inv_eta.and_then(|inv| optics::refract_arriving(d, ng, cos_ng, inv)),
-            )
-        };
-        let cos_i = cos_i.clamp(0.0, 1.0);
-        // Every lane at its own indices (all alike without dispersion).
-        let r = match refracted {
-            None => Vec4::ONE,
-            Some(_) => optics::fresnel_dielectric_lanes(cos_i, ni_lanes, nt_lanes),
-        } * self.active;
-        let t = (Vec4::ONE - r) * self.active;
-        let scale = optics::radiance_scale_on_transmission_lanes(ni_lanes, nt_lanes);
-        // The reflection leaves on the incident side of the geometric surface, the refraction
-        // on the other (as the normal was chosen to make them).
-        let (pos, off) = (sh.p, lift(sh.p, ng, self.offset_floor));
-        let reflected_ray = || Ray::new((pos + off).into(), reflected_dir.into());
-        let refracted_ray = |t: Vec3A| Ray::new((pos - off).into(), t.into());
-        if depth < self.split {
-            // Splitting: L = R·L_r + (n_i/n_t)²·T·L_t, both branches traced.
-            let path = self.path;
-            let branch = |stack, weight| Segment {
-                path,
-                depth: depth + 1,
-                stack,
-                weight,
+        let media = if material.surface.needs_media() {
+            let (inside, outside) = match material.surface {
+                Surface::Metal => (material.inside, from),
+                _ if entering => (to, from),
+                _ => (from, to),
             };
-            if r.max_element() > 0.0 {
-                let seg = branch(stack, beta * r);
-                self.push(RayKind::Reflection, seg, reflected_ray());
-            }
-            if let Some(dir) = refracted {
-                if t.max_element() > 0.0 {
-                    let seg = branch(next_stack, beta * t * scale);
-                    self.push(RayKind::Refraction, seg, refracted_ray(dir));
+            let i = *self.media.get(inside);
+            let o = *self.media.get(outside);
+            if material.surface.is_interface() && (i.dispersive || o.dispersive) {
+                // The refracted direction depends on the wavelength: only the hero can follow
+                // it (pbrt-v4's "terminate secondary"; the render loop then counts the hero's
+                // lane alone, 4 times).
+                if let Colour::Spectral(_, ref s) = self.colour {
+                    self.active = hero_lane(s);
                 }
             }
+            SideIndices {
+                inside: (i.n, i.k),
+                outside: (o.n, o.k),
+            }
+        } else {
+            SideIndices::default()
+        };
+        let (uv, dpdu) = surface_coordinates(sh);
+        let bsdf = material.bsdf(uv, &self.colour, &media);
+        // The shading frame on the geometric normal's side; the geometric frame where the
+        // shading normal puts the viewer on the other side than the surface does.
+        let ns = Vec3::from(sh.ns);
+        let ns = if ns.dot(ng) < 0.0 { -ns } else { ns };
+        let shading = Frame::from_normal_tangent(ns, dpdu);
+        let geometric = || Frame::from_normal_tangent(ng, dpdu);
+        let frame = if shading.to_local(-d).z * d_ng < 0.0 {
+            shading
+        } else {
+            geometric()
+        };
+        let wo = frame.to_local(-d);
+        let next = Next {
+            at,
+            through,
+            p: sh.p.into(),
+            ng,
+            viewer_side: -d_ng,
+            interface: material.surface.is_interface(),
+        };
+        let direct = if bsdf.lobes().has_non_specular() {
+            self.sunlight(&bsdf, &frame, wo, &next)
+        } else {
+            Vec4::ZERO
+        };
+        let split = self.policy.splits(at.depth);
+        if split {
+            if let Some(branches) = bsdf.delta_branches(wo) {
+                // Both branches in the frame where both are consistent with the geometry.
+                let consistent = |f: &Frame, b: &[Option<BsdfSample>; 2]| {
+                    b.iter().flatten().all(|s| next.consistent(f, s))
+                };
+                let (frame, branches) = if consistent(&frame, &branches) {
+                    (frame, branches)
+                } else {
+                    let geometric = geometric();
+                    let wo = geometric.to_local(-d);
+                    (geometric, bsdf.delta_branches(wo).unwrap_or([None, None]))
+                };
+                for s in branches.into_iter().flatten() {
+                    let w = s.weight * self.active;
+                    self.follow(&next, &frame, &s, w);
+                }
+                return direct;
+            }
+        }
+        let u_lobe = self.rng().uniform();
+        let (u1, u2) = self.rng().uniform2();
+        let u = Vec2::new(u1, u2);
+        let Some(mut s) = bsdf.sample(wo, u_lobe, u) else {
+            return direct;
+        };
+        let mut frame = frame;
+        if !next.consistent(&frame, &s) {
+            if s.lobe.is_specular() {
+                // A delta lobe of a shading normal far from the facet's: the geometric normal's.
+                let geometric = geometric();
+                let Some(g) = bsdf.sample(geometric.to_local(-d), u_lobe, u) else {
+                    return direct;
+                };
+                (frame, s) = (geometric, g);
+            } else if s.lobe.is_transmission() {
+                return direct;
+            } else {
+                // A reflection sent below the surface by a tilted shading normal: mirrored
+                // across the geometric tangent plane.
+                let wi = frame.to_world(s.wi);
+                let wi = (wi - 2.0 * wi.dot(ng) * ng).normalize();
+                s.wi = frame.to_local(wi);
+            }
+        }
+        let mut w = s.weight * self.active;
+        if !split {
+            let Some(f) = termination::roulette(termination::survival(w, s.eta), self.rng()) else {
+                return direct;
+            };
+            w *= f;
+        }
+        self.follow(&next, &frame, &s, w);
+        direct
+    }
+
+    /// The sun's light reflected (or transmitted) towards the viewer by `bsdf`, with a shadow
+    /// ray: f(wo, wi)·|cos θ_i|·E_sun over the active lanes.
+    fn sunlight(&mut self, bsdf: &SurfaceBsdf, frame: &Frame, wo: Vec3, next: &Next) -> Vec4 {
+        let Some(sun) = &self.scene.sun else {
+            return Vec4::ZERO;
+        };
+        let wi = frame.to_local(sun.direction);
+        // The sun's side of the geometric surface must be the one the BSDF sees it on.
+        let reflected = wi.z * wo.z > 0.0;
+        let sun_side = sun.direction.dot(next.ng) * next.viewer_side;
+        if sun_side == 0.0 || (sun_side > 0.0) != reflected {
+            return Vec4::ZERO;
+        }
+        let f = bsdf.eval(wo, wi);
+        if f == Vec4::ZERO {
+            return Vec4::ZERO;
+        }
+        self.counts.shadow += 1;
+        let shadow = spawn(next.p, next.ng, sun.direction, self.offset_floor);
+        if self.accel.occluded(&shadow) {
+            return Vec4::ZERO;
+        }
+        f * wi.z.abs() * self.colour.illuminant(sun.irradiance) * self.active
+    }
+
+    /// Queues the continuation along sample `s` (local to `frame`) with event weight `w`
+    /// (over the active lanes; roulette applied): a reflection in the same media, a
+    /// transmission in the media on the far side of an interface.
+    #[inline]
+    fn follow(&mut self, next: &Next, frame: &Frame, s: &BsdfSample, w: Vec4) {
+        let weight = next.at.beta * w;
+        if weight == Vec4::ZERO {
             return;
         }
-        // Russian roulette: reflect with probability p = R (mean over the lanes), else refract.
-        let p = self.mean_active(r).clamp(0.0, 1.0);
-        if self.rng().uniform() < p {
-            let ray = reflected_ray();
-            self.follow(at, RayKind::Reflection, ray, r / p, stack);
-        } else if let Some(dir) = refracted {
-            let ray = refracted_ray(dir);
-            self.follow(
-                at,
-                RayKind::Refraction,
-                ray,
-                t * scale / (1.0 - p),
-                next_stack,
-            );
+        let dir = frame.to_world(s.wi);
+        let ray = spawn(next.p, next.ng, dir, self.offset_floor);
+        let (kind, stack) = if s.lobe.is_transmission() {
+            let stack = if next.interface {
+                next.through
+            } else {
+                next.at.stack
+            };
+            (RayKind::Refraction, stack)
+        } else {
+            (RayKind::Reflection, next.at.stack)
+        };
+        let seg = Segment {
+            path: self.path,
+            depth: next.at.depth + 1,
+            stack,
+            weight,
+        };
+        self.push(kind, seg, ray);
+    }
+}
+
+/// Where a hit's continuations start: the path's arrival, the media beyond the surface, and
+/// the geometry they are checked against.
+struct Next {
+    at: Arrival,
+    /// The media stack after crossing the surface (an interface's other side).
+    through: MediaStack,
+    p: Vec3,
+    ng: Vec3,
+    /// wo·n_g: positive on the side the normal points to.
+    viewer_side: f32,
+    /// Whether crossing the surface changes medium.
+    interface: bool,
+}
+
+impl Next {
+    /// Whether sample `s` (local to `frame`) leaves on the side of the geometric surface its
+    /// lobe says: a reflection on the viewer's, a transmission on the other.
+    #[inline]
+    fn consistent(&self, frame: &Frame, s: &BsdfSample) -> bool {
+        let side = frame.to_world(s.wi).dot(self.ng) * self.viewer_side;
+        if s.lobe.is_transmission() {
+            side < 0.0
+        } else {
+            side > 0.0
         }
     }
+}
+
+/// The surface coordinates of a hit and the tangent ∂p/∂u (zero where undefined: the frame
+/// then takes any tangent).
+#[inline]
+fn surface_coordinates(_sh: &SurfaceHit) -> (Vec2, Vec3) {
+    (Vec2::ZERO, Vec3::ZERO)
 }
 
 /// A path arriving at a vertex: its bounces so far, the media it travels in, and its

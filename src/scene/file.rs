@@ -3,9 +3,13 @@
 //! Every table rejects unknown keys, so a misspelt key is an error naming the file and line
 //! rather than a silently ignored setting.
 
+use crate::bsdf::Distribution;
 use crate::error::{Error, Result};
+use crate::scene::Surface;
+use crate::texture::{Filter, UvTransform, Wrap};
 use serde::Deserialize;
 use std::path::Path;
+pub use toml::Spanned;
 
 /// A whole scene file.
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -25,6 +29,10 @@ pub struct SceneFile {
     pub sun: Option<SunSpec>,
     #[serde(default, rename = "material")]
     pub materials: Vec<MaterialSpec>,
+    /// Where each line of the text starts (byte offsets), for the lines of values checked
+    /// when the scene is built (textures).
+    #[serde(skip)]
+    pub line_starts: Vec<usize>,
     #[serde(default, rename = "mesh")]
     pub meshes: Vec<MeshSpec>,
     #[serde(default, rename = "sphere")]
@@ -220,11 +228,170 @@ pub struct SunSpec {
     pub irradiance: [f32; 3],
 }
 
-/// `[[material]]`: a material defined in the scene file, with MTL-like fields.
+/// `[[material]]`: a material defined in the scene file: a `type` (or an MTL-like `illum`)
+/// and its parameters. Checked as a whole when read (so an error names the table's line):
+/// see [`MaterialSpec::check`].
 #[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(try_from = "MaterialFields")]
 pub struct MaterialSpec {
     pub name: String,
+    pub illum: u8,
+    /// The kind, from `type` or else `illum`, and whether `type` named a rough kind.
+    pub kind: (Surface, bool),
+    pub kd: Option<[f32; 3]>,
+    pub ks: Option<[f32; 3]>,
+    pub ke: Option<[f32; 3]>,
+    pub ni: Option<f32>,
+    pub d: Option<f32>,
+    pub medium: Option<String>,
+    pub alpha: Option<f32>,
+    pub alpha_u: Option<f32>,
+    pub alpha_v: Option<f32>,
+    pub distribution: Option<Distribution>,
+    pub two_sided: Option<bool>,
+    pub opacity: Option<f32>,
+    pub nonlinear: bool,
+    pub kd_texture: Option<Spanned<TextureSpec>>,
+    pub ks_texture: Option<Spanned<TextureSpec>>,
+    pub alpha_texture: Option<Spanned<TextureSpec>>,
+    pub opacity_texture: Option<Spanned<TextureSpec>>,
+}
+
+/// The default roughness of a kind named rough without an `alpha` (Mitsuba's default).
+pub const DEFAULT_ALPHA: f32 = 0.1;
+
+impl TryFrom<MaterialFields> for MaterialSpec {
+    type Error = String;
+    fn try_from(f: MaterialFields) -> std::result::Result<Self, String> {
+        let kind = match &f.kind {
+            Some(t) => Surface::from_type(t).ok_or_else(|| {
+                format!(
+                    "material '{}': unknown type \"{t}\" (one of {})",
+                    f.name,
+                    Surface::TYPES.join(", ")
+                )
+            })?,
+            None => (Surface::from_illum(f.illum), false),
+        };
+        let spec = MaterialSpec {
+            name: f.name,
+            illum: f.illum,
+            kind,
+            kd: f.kd,
+            ks: f.ks,
+            ke: f.ke,
+            ni: f.ni,
+            d: f.d,
+            medium: f.medium,
+            alpha: f.alpha,
+            alpha_u: f.alpha_u,
+            alpha_v: f.alpha_v,
+            distribution: f.distribution,
+            two_sided: f.two_sided,
+            opacity: f.opacity,
+            nonlinear: f.nonlinear.unwrap_or(false),
+            kd_texture: f.kd_texture,
+            ks_texture: f.ks_texture,
+            alpha_texture: f.alpha_texture,
+            opacity_texture: f.opacity_texture,
+        };
+        spec.check()?;
+        Ok(spec)
+    }
+}
+
+impl MaterialSpec {
+    /// Whether the material has a microfacet roughness (from its type or its keys).
+    pub fn is_rough(&self) -> bool {
+        self.kind.1
+            || self.alpha.is_some()
+            || self.alpha_u.is_some()
+            || self.alpha_texture.is_some()
+    }
+
+    /// The combinations of keys that make no sense, each named: roughness on a kind without
+    /// one, half of an anisotropic pair, a texture where a constant is required, a back side
+    /// for a kind that transmits, keys of another kind.
+    fn check(&self) -> std::result::Result<(), String> {
+        let (surface, _) = self.kind;
+        let name = &self.name;
+        let rough_kinds = [
+            Surface::Metal,
+            Surface::Mirror,
+            Surface::Dielectric,
+            Surface::AbsorbingDielectric,
+            Surface::Plastic,
+        ];
+        let roughness_keys = [
+            ("alpha", self.alpha.is_some()),
+            ("alpha_u", self.alpha_u.is_some()),
+            ("alpha_v", self.alpha_v.is_some()),
+            ("alpha_texture", self.alpha_texture.is_some()),
+            ("distribution", self.distribution.is_some()),
+        ];
+        if !rough_kinds.contains(&surface) {
+            if let Some((key, _)) = roughness_keys.iter().find(|(_, set)| *set) {
+                return Err(format!(
+                    "material '{name}': `{key}` is for rough kinds (conductor, mirror, dielectric, plastic); this one is {surface:?}"
+                ));
+            }
+        }
+        if self.alpha_u.is_some() != self.alpha_v.is_some() {
+            return Err(format!(
+                "material '{name}': anisotropic roughness needs both alpha_u and alpha_v"
+            ));
+        }
+        if self.alpha.is_some() && self.alpha_u.is_some() {
+            return Err(format!(
+                "material '{name}': give alpha or alpha_u/alpha_v, not both"
+            ));
+        }
+        if self.alpha_texture.is_some() && (self.alpha.is_some() || self.alpha_u.is_some()) {
+            return Err(format!(
+                "material '{name}': give alpha_texture or a constant alpha, not both"
+            ));
+        }
+        if surface == Surface::Plastic && self.alpha_texture.is_some() {
+            return Err(format!(
+                "material '{name}': a plastic's roughness is a constant (its coating's integrals are computed once), not alpha_texture"
+            ));
+        }
+        if self.two_sided == Some(true) && !surface.reflects_only() {
+            return Err(format!(
+                "material '{name}': two_sided is for surfaces that only reflect; {surface:?} transmits"
+            ));
+        }
+        if self.opacity.is_some() && self.opacity_texture.is_some() {
+            return Err(format!(
+                "material '{name}': give opacity or opacity_texture, not both"
+            ));
+        }
+        if self.nonlinear && surface != Surface::Plastic {
+            return Err(format!("material '{name}': nonlinear is for plastics"));
+        }
+        let diffuse_base = matches!(surface, Surface::Diffuse | Surface::Plastic);
+        if self.kd_texture.is_some() && !diffuse_base {
+            return Err(format!(
+                "material '{name}': kd_texture is for diffuse and plastic materials"
+            ));
+        }
+        let tinted = matches!(surface, Surface::Mirror | Surface::Metal | Surface::Plastic);
+        if self.ks_texture.is_some() && !tinted {
+            return Err(format!(
+                "material '{name}': ks_texture is for mirror, conductor and plastic materials"
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The keys of a `[[material]]` table as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialFields {
+    pub name: String,
+    #[serde(rename = "type")]
+    pub kind: Option<String>,
     #[serde(default = "default_illum")]
     pub illum: u8,
     /// Colours are checked as an MTL file's are: finite and non-negative.
@@ -240,6 +407,194 @@ pub struct MaterialSpec {
     pub d: Option<f32>,
     /// Use this MPML entry (material or interface) for the optical constants.
     pub medium: Option<String>,
+    #[serde(default, deserialize_with = "roughness")]
+    pub alpha: Option<f32>,
+    #[serde(default, deserialize_with = "roughness")]
+    pub alpha_u: Option<f32>,
+    #[serde(default, deserialize_with = "roughness")]
+    pub alpha_v: Option<f32>,
+    #[serde(default, deserialize_with = "distribution")]
+    pub distribution: Option<Distribution>,
+    pub two_sided: Option<bool>,
+    #[serde(default, deserialize_with = "unit_interval")]
+    pub opacity: Option<f32>,
+    pub nonlinear: Option<bool>,
+    pub kd_texture: Option<Spanned<TextureSpec>>,
+    pub ks_texture: Option<Spanned<TextureSpec>>,
+    pub alpha_texture: Option<Spanned<TextureSpec>>,
+    pub opacity_texture: Option<Spanned<TextureSpec>>,
+}
+
+/// A roughness α: finite and positive (α below 10⁻³ renders as smooth).
+fn roughness<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f32>, D::Error> {
+    let a = f32::deserialize(d)?;
+    if !(a.is_finite() && a > 0.0) {
+        return Err(serde::de::Error::custom(format!(
+            "a roughness alpha must be positive and finite, found {a}"
+        )));
+    }
+    Ok(Some(a))
+}
+
+/// A microfacet distribution by name: `ggx` or `beckmann`.
+fn distribution<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<Distribution>, D::Error> {
+    let name = String::deserialize(d)?;
+    Distribution::from_name(&name).map(Some).ok_or_else(|| {
+        serde::de::Error::custom(format!(
+            "unknown microfacet distribution \"{name}\" (ggx or beckmann)"
+        ))
+    })
+}
+
+/// A value in [0, 1] (an opacity).
+fn unit_interval<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f32>, D::Error> {
+    let v = f32::deserialize(d)?;
+    if !(0.0..=1.0).contains(&v) {
+        return Err(serde::de::Error::custom(format!(
+            "opacity must be in [0, 1], found {v}"
+        )));
+    }
+    Ok(Some(v))
+}
+
+/// A texture: an image file's path (relative to the scene file), or a table
+/// `{ path, raw, filter, wrap, uv_scale, uv_offset }` for a bitmap, or
+/// `{ type = "checkerboard", color0, color1, uv_scale, uv_offset }`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TextureSpec {
+    Bitmap {
+        path: String,
+        /// Use the texel values as they are (no sRGB decoding of 8-bit images).
+        raw: bool,
+        filter: Filter,
+        wrap: Wrap,
+        uv: UvTransform,
+    },
+    Checkerboard {
+        color0: [f32; 3],
+        color1: [f32; 3],
+        uv: UvTransform,
+    },
+}
+
+/// A texture table's keys as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TextureTable {
+    #[serde(rename = "type")]
+    kind: Option<String>,
+    path: Option<String>,
+    #[serde(default)]
+    raw: bool,
+    filter: Option<String>,
+    wrap: Option<String>,
+    #[serde(default, deserialize_with = "colour")]
+    color0: Option<[f32; 3]>,
+    #[serde(default, deserialize_with = "colour")]
+    color1: Option<[f32; 3]>,
+    uv_scale: Option<[f32; 2]>,
+    uv_offset: Option<[f32; 2]>,
+}
+
+impl TryFrom<TextureTable> for TextureSpec {
+    type Error = String;
+    fn try_from(t: TextureTable) -> std::result::Result<Self, String> {
+        let scale = t.uv_scale.unwrap_or([1.0, 1.0]);
+        let offset = t.uv_offset.unwrap_or([0.0, 0.0]);
+        if !scale.iter().chain(&offset).all(|x| x.is_finite()) || scale.contains(&0.0) {
+            return Err(
+                "texture: uv_scale must be finite and non-zero, uv_offset finite".to_string(),
+            );
+        }
+        let uv = UvTransform {
+            scale: scale.into(),
+            offset: offset.into(),
+        };
+        match t.kind.as_deref().unwrap_or("bitmap") {
+            "bitmap" => {
+                if t.color0.is_some() || t.color1.is_some() {
+                    return Err("texture: color0/color1 are for checkerboards".to_string());
+                }
+                let path = t.path.ok_or("texture: a bitmap needs a path")?;
+                if path.is_empty() {
+                    return Err("texture: path is empty".to_string());
+                }
+                let filter = match t.filter.as_deref() {
+                    None => Filter::Bilinear,
+                    Some(f) => Filter::from_name(f).ok_or_else(|| {
+                        format!("texture: unknown filter \"{f}\" (bilinear or nearest)")
+                    })?,
+                };
+                let wrap = match t.wrap.as_deref() {
+                    None => Wrap::Repeat,
+                    Some(w) => Wrap::from_name(w).ok_or_else(|| {
+                        format!("texture: unknown wrap mode \"{w}\" (repeat, mirror or clamp)")
+                    })?,
+                };
+                Ok(TextureSpec::Bitmap {
+                    path,
+                    raw: t.raw,
+                    filter,
+                    wrap,
+                    uv,
+                })
+            }
+            "checkerboard" => {
+                if t.path.is_some() || t.filter.is_some() || t.wrap.is_some() || t.raw {
+                    return Err(
+                        "texture: path, filter, wrap and raw are for bitmaps, not checkerboards"
+                            .to_string(),
+                    );
+                }
+                Ok(TextureSpec::Checkerboard {
+                    color0: t.color0.unwrap_or([0.4; 3]),
+                    color1: t.color1.unwrap_or([0.2; 3]),
+                    uv,
+                })
+            }
+            other => Err(format!(
+                "texture: unknown type \"{other}\" (bitmap or checkerboard)"
+            )),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for TextureSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct PathOrTable;
+        impl<'de> serde::de::Visitor<'de> for PathOrTable {
+            type Value = TextureSpec;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("an image path or a texture table")
+            }
+            fn visit_str<E: serde::de::Error>(
+                self,
+                v: &str,
+            ) -> std::result::Result<Self::Value, E> {
+                TextureSpec::try_from(TextureTable {
+                    kind: None,
+                    path: Some(v.to_string()),
+                    raw: false,
+                    filter: None,
+                    wrap: None,
+                    color0: None,
+                    color1: None,
+                    uv_scale: None,
+                    uv_offset: None,
+                })
+                .map_err(E::custom)
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                map: A,
+            ) -> std::result::Result<Self::Value, A::Error> {
+                let t =
+                    TextureTable::deserialize(serde::de::value::MapAccessDeserializer::new(map))?;
+                TextureSpec::try_from(t).map_err(serde::de::Error::custom)
+            }
+        }
+        d.deserialize_any(PathOrTable)
+    }
 }
 
 fn default_illum() -> u8 {
@@ -417,13 +772,25 @@ fn opt_vec3<'de, D: serde::Deserializer<'de>>(
 impl SceneFile {
     /// Parses scene text; `path` names the file in errors.
     pub fn parse(text: &str, path: &Path) -> Result<SceneFile> {
-        toml::from_str(text).map_err(|e| {
+        let mut file: SceneFile = toml::from_str(text).map_err(|e| {
             let line = e
                 .span()
                 .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
             let msg = e.message().trim().replace('\n', " ");
             Error::parse(path, line, format!("invalid scene: {msg}"))
-        })
+        })?;
+        file.line_starts = std::iter::once(0)
+            .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+            .collect();
+        Ok(file)
+    }
+
+    /// The line (1-based) of a byte offset of the text, if the file was parsed from one.
+    pub fn line_of(&self, offset: usize) -> Option<usize> {
+        if self.line_starts.is_empty() {
+            return None;
+        }
+        Some(self.line_starts.partition_point(|&s| s <= offset))
     }
 
     /// Reads and parses a scene file.

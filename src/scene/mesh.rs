@@ -42,6 +42,12 @@ pub struct MtlMaterial {
     pub ke: Option<[f32; 3]>,
     pub ni: Option<f32>,
     pub d: Option<f32>,
+    /// The Phong exponent `Ns`.
+    pub ns: Option<f32>,
+    /// The PBR extension's roughness `Pr`.
+    pub pr: Option<f32>,
+    /// The diffuse texture `map_Kd` (a path relative to the MTL file's folder).
+    pub map_kd: Option<String>,
 }
 
 /// A mesh as loaded from a file: geometry plus, per triangle, an index into `materials`
@@ -550,6 +556,16 @@ fn load_mtl_tobj(path: &Path) -> Result<(MtlPair, Option<String>)> {
                 return Err(bad("d (dissolve) must be in [0, 1]"));
             }
         }
+        if let Some(pr) = m.pr {
+            if !(0.0..=1.0).contains(&pr) {
+                return Err(bad("Pr (roughness) must be in [0, 1]"));
+            }
+        }
+        if let Some(ns) = m.ns {
+            if !(ns.is_finite() && ns >= 0.0) {
+                return Err(bad("Ns must be a non-negative number"));
+            }
+        }
     }
     Ok(((mats, names), texture_warning(path, &text)))
 }
@@ -560,7 +576,9 @@ fn load_mtl_tobj(path: &Path) -> Result<(MtlPair, Option<String>)> {
 fn texture_warning(path: &Path, text: &str) -> Option<String> {
     let mut statements = text.lines().enumerate().filter_map(|(i, l)| {
         let key = l.split_whitespace().next()?;
-        let texture = key.starts_with("map_") || matches!(key, "bump" | "disp" | "decal" | "refl");
+        // `map_Kd` is read (diffuse materials); the others are not.
+        let texture = (key.starts_with("map_") && key != "map_Kd")
+            || matches!(key, "bump" | "disp" | "decal" | "refl");
         texture.then(|| (i + 1, key.to_string()))
     });
     let (line, key) = statements.next()?;
@@ -571,7 +589,7 @@ fn texture_warning(path: &Path, text: &str) -> Option<String> {
         n => format!(" and {n} more texture statements"),
     };
     Some(format!(
-        "{}:{line}: `{key}`{others} ignored: specula has no texture maps (the materials' constant colours apply)",
+        "{}:{line}: `{key}`{others} ignored: specula reads only `map_Kd` of an MTL file (the other maps' constant values apply)",
         path.display()
     ))
 }
@@ -585,7 +603,7 @@ fn first_bad_mtl_line(text: &str) -> Option<(usize, String)> {
             Some(k @ ("Kd" | "Ks" | "Ka" | "Ke")) if !parse_floats(&w[1..], 3, 3) => {
                 format!("`{k}` needs 3 numbers, found '{}'", w[1..].join(" "))
             }
-            Some(k @ ("Ni" | "d" | "Ns")) if !parse_floats(&w[1..], 1, 1) => {
+            Some(k @ ("Ni" | "d" | "Ns" | "Pr")) if !parse_floats(&w[1..], 1, 1) => {
                 format!("`{k}` needs 1 number, found '{}'", w[1..].join(" "))
             }
             Some("illum") if w.len() != 2 || w[1].parse::<u8>().is_err() => {
@@ -610,6 +628,12 @@ fn mtl_from_tobj(m: tobj::Material) -> MtlMaterial {
         ke: m.emissive,
         ni: m.optical_density,
         d: m.dissolve,
+        ns: m.shininess,
+        pr: m
+            .unknown_param
+            .get("Pr")
+            .and_then(|v| v.trim().parse().ok()),
+        map_kd: m.diffuse_texture,
     }
 }
 

@@ -2,117 +2,134 @@
 //! backend-independent step that turns a backend's minimal [`Hit`] into a [`SurfaceHit`].
 
 pub mod file;
+mod material;
 pub mod mesh;
 
+pub use material::{Material, Roughness, SideIndices, Surface, SMOOTH_ALPHA};
+
 use crate::accel::{Hit, Ray, Shape};
+use crate::bsdf::Distribution;
 use crate::camera::{Bounds, Camera};
 use crate::environment::Environment;
 use crate::error::{Error, Result};
 use crate::media::{MediaLibrary, Medium};
+use crate::texture::Texture;
 use file::{Scale, SceneFile};
 use glam::{Vec3, Vec3A};
 use mesh::{NormalMode, TriMesh};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-/// The kind of surface, from the MTL `illum` model as the course framework used it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Surface {
-    /// illum 0–2 (and any other value not listed): Lambertian, albedo `kd`.
-    Diffuse,
-    /// illum 3 (and 5): a perfect mirror tinted by `ks`.
-    Mirror,
-    /// illum 4 (and 6, 7): a transparent dielectric with Fresnel reflection and refraction.
-    Dielectric,
-    /// illum 11: a metal with a complex index of refraction.
-    Metal,
-    /// illum 12: a transparent dielectric whose inside absorbs (Beer–Lambert).
-    AbsorbingDielectric,
-}
-
-impl Surface {
-    /// The surface kind of an MTL `illum` value.
-    pub fn from_illum(illum: u8) -> Surface {
-        match illum {
-            3 | 5 => Surface::Mirror,
-            4 | 6 | 7 => Surface::Dielectric,
-            11 => Surface::Metal,
-            12 => Surface::AbsorbingDielectric,
-            _ => Surface::Diffuse,
-        }
-    }
-}
-
-/// A material of the scene.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Material {
-    pub name: String,
-    pub illum: u8,
-    pub surface: Surface,
-    pub kd: Vec3,
-    pub ks: Vec3,
-    pub ke: Vec3,
-    /// Real index of refraction (MTL `Ni`), used when no MPML medium is matched.
-    pub ni: f32,
-    pub d: f32,
-    /// The MPML entry (material or interface name) that supplies the optical constants.
-    pub medium: Option<String>,
-    /// Index into [`Scene::media`] of the medium inside the surface (the side its geometric
-    /// normal points away from); set when the scene is built.
-    pub inside: u16,
-    /// Index into [`Scene::media`] of the medium outside.
-    pub outside: u16,
-}
-
 impl Material {
-    /// A grey Lambertian material, used where a mesh file assigns none.
-    pub fn default_diffuse() -> Material {
-        Material {
-            name: "default".into(),
-            illum: 2,
-            surface: Surface::Diffuse,
-            kd: Vec3::splat(0.8),
-            ks: Vec3::ZERO,
-            ke: Vec3::ZERO,
-            ni: 1.0,
-            d: 1.0,
-            medium: None,
-            inside: 0,
-            outside: 0,
-        }
-    }
-
-    fn from_mtl(m: &mesh::MtlMaterial) -> Material {
+    /// A material of an MTL library that `mesh` uses; its `map_Kd` is read relative to the
+    /// mesh's folder.
+    fn from_mtl(m: &mesh::MtlMaterial, mesh: &Path) -> Result<Material> {
         let illum = m.illum.unwrap_or(2);
-        Material {
-            name: m.name.clone(),
-            illum,
-            surface: Surface::from_illum(illum),
-            kd: m.kd.map(Vec3::from).unwrap_or(Vec3::splat(0.8)),
-            ks: m.ks.map(Vec3::from).unwrap_or(Vec3::ONE),
-            ke: m.ke.map(Vec3::from).unwrap_or(Vec3::ZERO),
-            ni: m.ni.unwrap_or(1.5),
-            d: m.d.unwrap_or(1.0),
-            medium: None,
-            inside: 0,
-            outside: 0,
+        let surface = Surface::from_illum(illum);
+        let mut mat = Material::new(&m.name, illum, surface);
+        mat.kd = m.kd.map(Vec3::from).unwrap_or(Vec3::splat(0.8));
+        mat.ks = m.ks.map(Vec3::from).unwrap_or(Vec3::ONE);
+        mat.ke = m.ke.map(Vec3::from).unwrap_or(Vec3::ZERO);
+        mat.ni = m.ni.unwrap_or(1.5);
+        mat.d = m.d.unwrap_or(1.0);
+        if let Some(alpha) = mtl_alpha(m, surface) {
+            mat.roughness = Some(Roughness {
+                distribution: Distribution::Ggx,
+                alpha_u: alpha,
+                alpha_v: alpha,
+                texture: None,
+            });
         }
+        if let Some(map) = &m.map_kd {
+            if matches!(surface, Surface::Diffuse) {
+                let dir = mesh.parent().unwrap_or(Path::new(""));
+                let spec = file::TextureSpec::Bitmap {
+                    path: map.clone(),
+                    raw: false,
+                    filter: crate::texture::Filter::Bilinear,
+                    wrap: crate::texture::Wrap::Repeat,
+                    uv: crate::texture::UvTransform::default(),
+                };
+                let tex = load_texture(&spec, dir).map_err(|e| {
+                    Error::parse(mesh, None, format!("material '{}': map_Kd: {e}", m.name))
+                })?;
+                mat.kd_texture = Some(tex);
+            }
+        }
+        Ok(mat)
     }
 
-    fn from_spec(m: &file::MaterialSpec) -> Material {
-        Material {
-            name: m.name.clone(),
-            illum: m.illum,
-            surface: Surface::from_illum(m.illum),
-            kd: m.kd.map(Vec3::from).unwrap_or(Vec3::splat(0.8)),
-            ks: m.ks.map(Vec3::from).unwrap_or(Vec3::ONE),
-            ke: m.ke.map(Vec3::from).unwrap_or(Vec3::ZERO),
-            ni: m.ni.unwrap_or(1.5),
-            d: m.d.unwrap_or(1.0),
-            medium: m.medium.clone(),
-            inside: 0,
-            outside: 0,
+    /// A material of the scene file; its textures are read relative to `base_dir`, and
+    /// errors name `path` and the texture's line.
+    fn from_spec(
+        m: &file::MaterialSpec,
+        file: &SceneFile,
+        base_dir: &Path,
+        path: &Path,
+    ) -> Result<Material> {
+        let (surface, _) = m.kind;
+        let mut mat = Material::new(&m.name, m.illum, surface);
+        mat.kd = m.kd.map(Vec3::from).unwrap_or(Vec3::splat(0.8));
+        mat.ks = m.ks.map(Vec3::from).unwrap_or(Vec3::ONE);
+        mat.ke = m.ke.map(Vec3::from).unwrap_or(Vec3::ZERO);
+        mat.ni = m.ni.unwrap_or(if surface == Surface::Plastic {
+            1.49
+        } else {
+            1.5
+        });
+        mat.d = m.d.unwrap_or(1.0);
+        mat.medium = m.medium.clone();
+        if let Some(two_sided) = m.two_sided {
+            mat.two_sided = two_sided;
         }
+        mat.nonlinear = m.nonlinear;
+        let texture = |t: &Option<file::Spanned<file::TextureSpec>>, key: &str| {
+            t.as_ref()
+                .map(|t| {
+                    load_texture(t.get_ref(), base_dir).map_err(|e| {
+                        Error::parse(
+                            path,
+                            file.line_of(t.span().start),
+                            format!("material '{}': {key}: {e}", m.name),
+                        )
+                    })
+                })
+                .transpose()
+        };
+        mat.kd_texture = texture(&m.kd_texture, "kd_texture")?;
+        mat.ks_texture = texture(&m.ks_texture, "ks_texture")?;
+        mat.opacity = match m.opacity {
+            Some(o) => Some(Texture::Constant(Vec3::splat(o))),
+            None => texture(&m.opacity_texture, "opacity_texture")?,
+        };
+        let alpha_texture = texture(&m.alpha_texture, "alpha_texture")?;
+        if m.is_rough() {
+            let (au, av) = match (m.alpha, m.alpha_u, m.alpha_v) {
+                (Some(a), _, _) => (a, a),
+                (None, Some(u), Some(v)) => (u, v),
+                _ => (file::DEFAULT_ALPHA, file::DEFAULT_ALPHA),
+            };
+            mat.roughness = Some(Roughness {
+                distribution: m.distribution.unwrap_or(Distribution::Beckmann),
+                alpha_u: au,
+                alpha_v: av,
+                texture: alpha_texture,
+            });
+        }
+        if let Some(kd) = &mat.kd_texture {
+            let top = kd.max_value().max_element();
+            if top > 1.0 {
+                return Err(Error::parse(
+                    path,
+                    m.kd_texture.as_ref().and_then(|t| file.line_of(t.span().start)),
+                    format!(
+                        "material '{}': kd_texture has values up to {top}; a reflectance must not exceed 1 (give raw = false for an 8-bit image, or scale the image)",
+                        m.name
+                    ),
+                ));
+            }
+        }
+        Ok(mat)
     }
 
     /// A material made from an MPML entry alone (a shape names an MPML material or interface
@@ -128,20 +145,52 @@ impl Material {
         } else {
             4
         };
-        Material {
-            name: name.to_string(),
-            illum,
-            surface: Surface::from_illum(illum),
-            kd: Vec3::splat(0.8),
-            ks: Vec3::ONE,
-            ke: Vec3::ZERO,
-            ni: inside.ior(550.0).re as f32,
-            d: 1.0,
-            medium: Some(name.to_string()),
-            inside: 0,
-            outside: 0,
-        }
+        let mut mat = Material::new(name, illum, Surface::from_illum(illum));
+        mat.ni = inside.ior(550.0).re as f32;
+        mat.medium = Some(name.to_string());
+        mat
     }
+}
+
+/// The roughness α an MTL material asks for: `Pr` (the PBR extension's roughness r) as
+/// **α = r²**; else, for mirrors and metals, `Ns` (the Phong exponent) as
+/// **α = √(2 / (Ns + 2))** (the Beckmann–Phong correspondence of Walter et al. 2007), with
+/// Ns ≥ 1000 (the format's maximum; Blender's export of roughness 0) smooth. Dielectrics take
+/// roughness from `Pr` only: glass exported with an arbitrary `Ns` stays clear.
+fn mtl_alpha(m: &mesh::MtlMaterial, surface: Surface) -> Option<f32> {
+    let alpha = match (m.pr, m.ns) {
+        (Some(r), _) => r * r,
+        (None, Some(ns)) if matches!(surface, Surface::Mirror | Surface::Metal) && ns < 1000.0 => {
+            (2.0 / (ns.max(0.0) + 2.0)).sqrt()
+        }
+        _ => return None,
+    };
+    let rough = matches!(
+        surface,
+        Surface::Mirror | Surface::Metal | Surface::Dielectric | Surface::AbsorbingDielectric
+    );
+    (rough && alpha >= SMOOTH_ALPHA).then_some(alpha)
+}
+
+/// Reads the texture of `spec`, a bitmap's path relative to `base_dir`.
+fn load_texture(spec: &file::TextureSpec, base_dir: &Path) -> Result<Texture> {
+    Ok(match spec {
+        file::TextureSpec::Bitmap {
+            path,
+            raw,
+            filter,
+            wrap,
+            uv,
+        } => Texture::Bitmap(
+            crate::texture::Bitmap::load(&base_dir.join(path), *raw, *wrap, *filter)?,
+            *uv,
+        ),
+        file::TextureSpec::Checkerboard { color0, color1, uv } => Texture::Checkerboard {
+            color0: (*color0).into(),
+            color1: (*color1).into(),
+            to_uv: *uv,
+        },
+    })
 }
 
 /// An exact sphere.
@@ -419,8 +468,9 @@ impl Scene {
         };
         let mut scene_materials = HashMap::new();
         for spec in &file.materials {
+            let material = Material::from_spec(spec, file, base_dir, path)?;
             if scene_materials
-                .insert(spec.name.clone(), Material::from_spec(spec))
+                .insert(spec.name.clone(), material)
                 .is_some()
             {
                 return Err(err(format!("material '{}' is defined twice", spec.name)));
@@ -446,7 +496,10 @@ impl Scene {
                 return Ok(table.add(m.clone(), path));
             }
             if let Some(&i) = mtl_index.get(name) {
-                return Ok(table.add(Material::from_mtl(&mtl[i]), mesh));
+                if let Some(&id) = table.by_name.get(name) {
+                    return Ok(id);
+                }
+                return Ok(table.add(Material::from_mtl(&mtl[i], mesh)?, mesh));
             }
             if let Some(r) = library.resolve(name) {
                 return Ok(table.add(Material::from_mpml(name, r.inside), library.path()));
@@ -616,6 +669,9 @@ impl Scene {
         let (mut materials, sources) = (table.materials, table.sources);
         let media = resolve_media(&mut materials, &library, library_named, &mut warnings)
             .map_err(|e| err(e.to_string()))?;
+        for m in &mut materials {
+            m.prepare();
+        }
         if library_named {
             inputs.push(library.path().to_path_buf());
         }
@@ -994,7 +1050,7 @@ fn resolve_media(
                 }
                 if matches!(
                     mat.surface,
-                    Surface::Dielectric | Surface::AbsorbingDielectric
+                    Surface::Dielectric | Surface::AbsorbingDielectric | Surface::ThinDielectric
                 ) {
                     let mut m = Medium::air();
                     m.name = format!("{} (Ni {})", mat.name, mat.ni);

@@ -298,6 +298,46 @@ fn expected_unit_srgb(rows: &[Row]) -> [Vec3; 7] {
     sums.map(|[r, g, b]| Vec3::new((r / n) as f32, (g / n) as f32, (b / n) as f32))
 }
 
+/// How RGB inputs become lane values, and which lanes carry radiance.
+#[derive(Debug, Clone, Copy)]
+pub enum Colour<'a> {
+    /// Lanes are R, G, B (lane 3 unused): RGB inputs are used as they are.
+    Rgb,
+    /// Lanes are the four wavelengths of a [`LaneSample`] (quarter order): reflectance-type
+    /// RGB becomes a bounded spectrum and illuminant-type RGB a spectrum × D65 ([`LaneTable`]).
+    Spectral(&'a LaneTable, LaneSample),
+}
+
+impl Colour<'_> {
+    /// Reflectance-type RGB (albedo, tint) as lane values.
+    #[inline]
+    pub fn albedo(&self, rgb: Vec3) -> Vec4 {
+        match self {
+            Colour::Rgb => Vec4::from((rgb, 0.0)),
+            Colour::Spectral(table, s) => table.albedo(s, rgb),
+        }
+    }
+
+    /// Illuminant-type RGB (environment, emission, lights) as lane values.
+    #[inline]
+    pub fn illuminant(&self, rgb: Vec3) -> Vec4 {
+        match self {
+            Colour::Rgb => Vec4::from((rgb, 0.0)),
+            Colour::Spectral(table, s) => table.illuminant(s, rgb),
+        }
+    }
+
+    /// The lane whose wavelength chooses between lobes and bends refracted rays: the hero's
+    /// in spectral mode; `None` in RGB mode, whose channels share one direction.
+    #[inline]
+    pub fn hero(&self) -> Option<usize> {
+        match self {
+            Colour::Rgb => None,
+            Colour::Spectral(_, s) => Some(s.hero()),
+        }
+    }
+}
+
 /// 1 in the hero's lane of `s`, 0 in the others.
 #[inline]
 pub fn hero_lane(s: &LaneSample) -> Vec4 {

@@ -28,6 +28,6 @@ pub use color::{
     linear_srgb_to_xyz, luminance, xyz_to_linear_srgb, LINEAR_SRGB_TO_XYZ, LUMINANCE,
     XYZ_TO_LINEAR_SRGB,
 };
-pub use lanes::LaneTable;
+pub use lanes::{Colour, LaneTable};
 pub use upsample::{RgbAlbedoSpectrum, RgbIlluminantSpectrum};
 pub use wavelengths::{visible_pdf, LaneSample, LANE_SPACING, N_LANES};

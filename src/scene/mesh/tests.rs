@@ -430,7 +430,8 @@ fn overflowing_numbers_and_binary_files_name_the_real_cause() {
     assert!(!is_whole("") && !is_whole("-") && !is_whole("1e3") && !is_whole("0x10"));
 }
 
-/// Texture statements of an MTL library are ignored with one warning naming the first.
+/// The texture statements of an MTL library other than `map_Kd` are ignored with one warning
+/// naming the first.
 #[test]
 fn mtl_texture_maps_are_warned_about() {
     let folder = tempfile::tempdir().unwrap();
@@ -447,10 +448,15 @@ fn mtl_texture_maps_are_warned_about() {
     let m = load_obj(&p).unwrap();
     assert_eq!(m.warnings.len(), 1, "{:?}", m.warnings);
     assert!(
-        m.warnings[0].ends_with("t.mtl:3: `map_Kd` and 2 more texture statements ignored: specula has no texture maps (the materials' constant colours apply)"),
+        m.warnings[0].ends_with("t.mtl:4: `bump` and 1 more texture statement ignored: specula reads only `map_Kd` of an MTL file (the other maps' constant values apply)"),
         "{}",
         m.warnings[0]
     );
-    tmp(&folder, "t.mtl", "newmtl wood\nKd 0.5 0.3 0.1\n");
+    assert_eq!(m.materials[0].map_kd.as_deref(), Some("wood.png"));
+    tmp(
+        &folder,
+        "t.mtl",
+        "newmtl wood\nKd 0.5 0.3 0.1\nmap_Kd wood.png\n",
+    );
     assert!(load_obj(&p).unwrap().warnings.is_empty());
 }

@@ -1,0 +1,265 @@
+//! Materials through whole renders: the scene format's kinds (`type = …`), their energy in
+//! white furnaces, the smooth limit of rough kinds, masks, null and thin surfaces, two-sided
+//! reflectors and textures. Each render runs on every backend through one macro.
+
+mod common;
+
+use common::SceneHead;
+use specula::accel::Backend;
+use specula::scene::Surface;
+
+/// A sphere of material `material` (a TOML `[[material]]` body without its name) filling the
+/// view under a constant environment of 1.
+fn sphere_scene(mode: &str, material: &str) -> String {
+    SceneHead {
+        camera: Some(([0.0, 0.0, 4.0], [0.0; 3], 30.0)),
+        width: 32,
+        height: 32,
+        spp: 32,
+        max_depth: Some(64),
+        mode: Some(mode),
+        ..SceneHead::DEFAULT
+    }
+    .scene(&format!(
+        "[[material]]\nname = \"m\"\n{material}\n[[sphere]]\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"m\"\n"
+    ))
+}
+
+/// The image mean's luminance and its standard error.
+fn luminance(out: &specula::integrator::RenderOutput) -> (f32, f64) {
+    let (mean, se) = common::mean_and_se(&out.film);
+    (0.2126 * mean.x + 0.7152 * mean.y + 0.0722 * mean.z, se)
+}
+
+/// Energy in a white furnace: lossless kinds give 1 within noise; the single-scattering
+/// microfacet models lose what scatters more than once between facets (a few per cent at
+/// these roughnesses, none when smooth) but never gain.
+fn furnaces_conserve_energy(backend: Backend) {
+    let dir = common::temp_dir(&format!("materials-furnace-{}", backend.name()));
+    // (material, least allowed mean): at most 1 + noise for each.
+    let cases = [
+        ("type = \"dielectric\"\nni = 1.5", 0.995),
+        ("type = \"thindielectric\"\nni = 1.5", 0.995),
+        ("type = \"mirror\"", 0.995),
+        ("type = \"plastic\"\nkd = [1, 1, 1]\nni = 1.5", 0.985),
+        (
+            "type = \"plastic\"\nkd = [1, 1, 1]\nni = 1.5\nnonlinear = true",
+            0.985,
+        ),
+        ("type = \"roughdielectric\"\nalpha = 0.1\nni = 1.5", 0.97),
+        // GGX's longer tail loses more to the facets' unmodelled interreflections, at each of
+        // the many interactions inside the sphere.
+        (
+            "type = \"roughdielectric\"\nalpha = 0.1\nni = 1.5\ndistribution = \"ggx\"",
+            0.94,
+        ),
+        (
+            "type = \"mirror\"\nalpha = 0.1\ndistribution = \"ggx\"",
+            0.97,
+        ),
+        ("type = \"mirror\"\nalpha_u = 0.05\nalpha_v = 0.2", 0.95),
+        ("type = \"roughplastic\"\nkd = [1, 1, 1]\nalpha = 0.1", 0.95),
+        ("type = \"diffuse\"\nkd = [1, 1, 1]", 0.995),
+        ("type = \"null\"", 0.9999),
+    ];
+    for mode in ["rgb", "spectral"] {
+        for (material, least) in cases {
+            let (out, _) = common::render_toml(&sphere_scene(mode, material), &dir, backend);
+            let (y, se) = luminance(&out);
+            let what = format!("{mode}: {}", material.replace('\n', " "));
+            assert!(y <= 1.0 + 5.0 * se as f32 + 1e-4, "{what}: mean {y} ± {se}");
+            assert!(y >= least, "{what}: mean {y} ± {se}");
+            assert_eq!(out.rays.non_finite, 0, "{what}");
+        }
+    }
+}
+
+/// α below the smooth threshold is the smooth kind, exactly: the same image.
+fn rough_kinds_become_smooth_as_alpha_vanishes(backend: Backend) {
+    let dir = common::temp_dir(&format!("materials-smooth-limit-{}", backend.name()));
+    for mode in ["rgb", "spectral"] {
+        for (smooth, rough) in [
+            (
+                "type = \"dielectric\"",
+                "type = \"roughdielectric\"\nalpha = 1e-4",
+            ),
+            (
+                "medium = \"gold\"\ntype = \"conductor\"",
+                "medium = \"gold\"\ntype = \"conductor\"\nalpha = 1e-4",
+            ),
+        ] {
+            let (a, _) = common::render_toml(&sphere_scene(mode, smooth), &dir, backend);
+            let (b, _) = common::render_toml(&sphere_scene(mode, rough), &dir, backend);
+            assert_eq!(a.film.pixels(), b.film.pixels(), "{mode}: {rough}");
+        }
+    }
+}
+
+/// A rough gold sphere converges towards the smooth one's mean as α falls, and differs from
+/// it clearly at α = 0.5 (a blurred, darker reflection of a constant environment: the
+/// microfacet model's lost interreflections).
+fn rough_gold_is_between_smooth_and_lossy(backend: Backend) {
+    let dir = common::temp_dir(&format!("materials-rough-gold-{}", backend.name()));
+    let gold = |extra: &str| format!("medium = \"gold\"\ntype = \"conductor\"\n{extra}");
+    let (smooth, _) = common::render_toml(&sphere_scene("spectral", &gold("")), &dir, backend);
+    let (y0, _) = luminance(&smooth);
+    let mut last = y0;
+    for alpha in [0.05, 0.2, 0.5] {
+        let (out, _) = common::render_toml(
+            &sphere_scene("spectral", &gold(&format!("alpha = {alpha}"))),
+            &dir,
+            backend,
+        );
+        let (y, se) = luminance(&out);
+        assert!(
+            y <= last + 5.0 * se as f32,
+            "alpha {alpha}: {y} after {last}"
+        );
+        assert!(y > 0.8 * y0, "alpha {alpha}: {y} against smooth {y0}");
+        last = y;
+    }
+    assert!(last < y0 - 0.005, "alpha 0.5: {last} against smooth {y0}");
+}
+
+/// A quad in front of the camera with `material`, against a background of 0.5 and a sun-lit
+/// nothing: what the quad adds or hides.
+fn quad_scene(material: &str, flip: bool) -> String {
+    quad_scene_in("rgb", material, flip)
+}
+
+/// [`quad_scene`] in `mode`.
+fn quad_scene_in(mode: &str, material: &str, flip: bool) -> String {
+    let (e1, e2) = if flip {
+        ("[0, 4, 0]", "[4, 0, 0]")
+    } else {
+        ("[4, 0, 0]", "[0, 4, 0]")
+    };
+    SceneHead {
+        camera: Some(([0.0, 0.0, 3.0], [0.0; 3], 30.0)),
+        width: 16,
+        height: 16,
+        spp: 8,
+        mode: Some(mode),
+        background: "color = [0.5, 0.5, 0.5]",
+        ..SceneHead::DEFAULT
+    }
+    .scene(&format!(
+        "[[material]]\nname = \"m\"\n{material}\n[[quad]]\ncorner = [-2, -2, 0]\nedge1 = {e1}\nedge2 = {e2}\nmaterial = \"m\"\n"
+    ))
+}
+
+/// An opacity-0 mask and a null surface are invisible; opacity 0.5 over white diffuse
+/// gives the mean of the two; a one-sided diffuse quad seen from behind is black, a two-sided
+/// one is not.
+fn masks_null_and_sides(backend: Backend) {
+    let dir = common::temp_dir(&format!("materials-masks-{}", backend.name()));
+    let mean = |material: &str, flip: bool| {
+        let (out, _) = common::render_toml(&quad_scene(material, flip), &dir, backend);
+        out.film.mean()
+    };
+    let grey = glam::Vec3::splat(0.5);
+    for m in ["type = \"null\"", "type = \"diffuse\"\nopacity = 0"] {
+        assert!((mean(m, false) - grey).abs().max_element() < 1e-5, "{m}");
+        // In spectral mode within the noise of the wavelengths' sampling.
+        let (out, _) = common::render_toml(&quad_scene_in("spectral", m, false), &dir, backend);
+        assert!((out.film.mean() - grey).abs().max_element() < 1e-3, "{m}");
+    }
+    // White diffuse under a uniform background of 0.5 reflects 0.5 too: darken the base to
+    // tell the layers apart.
+    let half = mean(
+        "type = \"diffuse\"\nkd = [0.2, 0.2, 0.2]\nopacity = 0.5",
+        false,
+    );
+    let opaque = mean("type = \"diffuse\"\nkd = [0.2, 0.2, 0.2]", false);
+    let want = (opaque + grey) * 0.5;
+    assert!((half - want).abs().max_element() < 0.02, "{half} vs {want}");
+    // The camera at +z sees the back of a quad whose normal is edge1 × edge2 = −z.
+    let back = "type = \"diffuse\"\nkd = [0.2, 0.2, 0.2]\ntwo_sided = false";
+    assert_eq!(mean(back, true), glam::Vec3::ZERO);
+    assert!(mean(back, false).min_element() > 0.05);
+    let two_sided = "type = \"diffuse\"\nkd = [0.2, 0.2, 0.2]";
+    assert!(
+        (mean(two_sided, true) - mean(two_sided, false))
+            .abs()
+            .max_element()
+            < 0.01
+    );
+}
+
+/// A checkerboard texture on a diffuse quad: its two colours appear in the image with the
+/// ratio of their reflectances (under a uniform background, each is kd × 0.5).
+fn checkerboard_texture_shows_its_colours(backend: Backend) {
+    let dir = common::temp_dir(&format!("materials-checker-{}", backend.name()));
+    let material = "type = \"diffuse\"\nkd_texture = { type = \"checkerboard\", color0 = [0.8, 0.8, 0.8], color1 = [0.2, 0.2, 0.2], uv_scale = [2, 2] }";
+    let (out, _) = common::render_toml(&quad_scene(material, false), &dir, backend);
+    let mut values: Vec<f32> = out.film.pixels().iter().map(|p| p.x).collect();
+    values.sort_by(f32::total_cmp);
+    let (lo, hi) = (values[values.len() / 8], values[values.len() * 7 / 8]);
+    assert!(
+        (lo - 0.1).abs() < 0.02 && (hi - 0.4).abs() < 0.02,
+        "{lo} {hi}"
+    );
+}
+
+on_each_backend!(
+    furnaces_conserve_energy,
+    rough_kinds_become_smooth_as_alpha_vanishes,
+    rough_gold_is_between_smooth_and_lossy,
+    masks_null_and_sides,
+    checkerboard_texture_shows_its_colours,
+);
+
+/// The scene format's names of kinds, and the MTL aliases.
+#[test]
+fn kinds_by_type_and_illum() {
+    let dir = common::temp_dir("materials-kinds");
+    let text = SceneHead::DEFAULT.scene(
+        r#"
+[[material]]
+name = "a"
+type = "roughconductor"
+medium = "gold"
+[[material]]
+name = "b"
+type = "roughplastic"
+alpha = 0.3
+[[material]]
+name = "c"
+illum = 3
+[[material]]
+name = "d"
+type = "thindielectric"
+[[sphere]]
+center = [0, 0, 0]
+radius = 1
+material = "a"
+[[sphere]]
+center = [3, 0, 0]
+radius = 1
+material = "b"
+[[sphere]]
+center = [6, 0, 0]
+radius = 1
+material = "c"
+[[sphere]]
+center = [9, 0, 0]
+radius = 1
+material = "d"
+"#,
+    );
+    let scene = common::build_toml(&text, &dir);
+    let kind = |name: &str| {
+        let m = scene.materials.iter().find(|m| m.name == name).unwrap();
+        (m.surface, m.roughness.as_ref().map(|r| r.alpha_u))
+    };
+    // Rough by name: Mitsuba's default α = 0.1.
+    assert_eq!(kind("a"), (Surface::Metal, Some(0.1)));
+    assert_eq!(kind("b"), (Surface::Plastic, Some(0.3)));
+    assert_eq!(kind("c"), (Surface::Mirror, None));
+    assert_eq!(kind("d"), (Surface::ThinDielectric, None));
+    let b = scene.materials.iter().find(|m| m.name == "b").unwrap();
+    assert!(
+        b.coating.is_some(),
+        "a plastic's coating is prepared when built"
+    );
+}
