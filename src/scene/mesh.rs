@@ -1,9 +1,13 @@
-//! Triangle meshes: loading (Wavefront OBJ + MTL through `tobj`, and OFF), vertex normals and
-//! transforms.
+//! Triangle meshes: loading (Wavefront OBJ + MTL through `tobj`, OFF, and PLY through
+//! `ply-rs-bw` in [`ply`]), vertex normals, texture coordinates and transforms.
+//!
+//! Texture coordinates follow Mitsuba 3: an OBJ's `vt` are flipped vertically (`v` → 1 − `v`,
+//! its `flip_tex_coords` default, as OBJ counts `v` up from the image's bottom row); a PLY's
+//! are kept as stored; OFF has none.
 
 use crate::error::{Error, Result};
 use crate::input::check_regular_file;
-use glam::{Mat4, Vec3};
+use glam::{Mat4, Vec2, Vec3};
 use std::path::{Path, PathBuf};
 
 /// A triangle mesh in world space.
@@ -13,6 +17,9 @@ pub struct TriMesh {
     /// Per-vertex shading normals (unit length), same length as `positions`, or empty for flat
     /// shading with the geometric normal.
     pub normals: Vec<Vec3>,
+    /// Per-vertex texture coordinates, same length as `positions`, or empty where the mesh has
+    /// none (shading then uses the barycentrics).
+    pub uvs: Vec<Vec2>,
     pub indices: Vec<[u32; 3]>,
     /// Per-triangle index into the scene's material table.
     pub material_ids: Vec<u32>,
@@ -56,6 +63,9 @@ pub struct MtlMaterial {
 pub struct LoadedMesh {
     pub positions: Vec<Vec3>,
     pub normals: Vec<Vec3>,
+    /// Per-vertex texture coordinates (see the module docs), same length as `positions`, or
+    /// empty.
+    pub uvs: Vec<Vec2>,
     pub indices: Vec<[u32; 3]>,
     pub triangle_materials: Vec<Option<usize>>,
     pub materials: Vec<MtlMaterial>,
@@ -85,7 +95,7 @@ pub struct UndefinedMaterial {
     pub defined_later_in: Option<String>,
 }
 
-/// Loads a mesh by extension: `.obj` (with its MTL libraries) or `.off`.
+/// Loads a mesh by extension: `.obj` (with its MTL libraries), `.off` or `.ply`.
 pub fn load_mesh(path: &Path) -> Result<LoadedMesh> {
     // A folder or a FIFO is named as such whatever its extension (an empty `path` in a scene
     // is its folder); a missing file with an unknown extension is reported as the latter.
@@ -99,11 +109,12 @@ pub fn load_mesh(path: &Path) -> Result<LoadedMesh> {
     let mesh = match ext.as_deref() {
         Some("obj") => load_obj(path)?,
         Some("off") => load_off(path)?,
+        Some("ply") => load_ply(path)?,
         _ => {
             return Err(Error::parse(
                 path,
                 None,
-                "unknown mesh format (expected .obj or .off)",
+                "unknown mesh format (expected .obj, .off or .ply)",
             ));
         }
     };
@@ -204,6 +215,7 @@ pub fn load_obj(path: &Path) -> Result<LoadedMesh> {
     };
     let (undefined, face_undefined) = undefined_materials(text, &library_names.into_inner());
     let mut all_have_normals = true;
+    let mut all_have_uvs = true;
     for model in &models {
         let m = &model.mesh;
         let base = mesh.positions.len() as u32;
@@ -222,6 +234,17 @@ pub fn load_obj(path: &Path) -> Result<LoadedMesh> {
         } else {
             all_have_normals = false;
         }
+        // `tobj` adds a texture coordinate only for the vertices that have one: any fewer than
+        // the positions and they no longer line up.
+        if m.texcoords.len() == 2 * nverts {
+            mesh.uvs.extend(
+                m.texcoords
+                    .chunks_exact(2)
+                    .map(|c| Vec2::new(c[0], 1.0 - c[1])),
+            );
+        } else {
+            all_have_uvs = false;
+        }
         let mat = m.material_id.filter(|&id| id < mesh.materials.len());
         for tri in m.indices.chunks_exact(3) {
             if tri.iter().any(|&i| i as usize >= nverts) {
@@ -234,6 +257,17 @@ pub fn load_obj(path: &Path) -> Result<LoadedMesh> {
     }
     if !all_have_normals {
         mesh.normals.clear();
+    }
+    if !all_have_uvs {
+        if !mesh.uvs.is_empty() || models.iter().any(|m| !m.mesh.texcoords.is_empty()) {
+            let line = first_face_without_texcoords(text);
+            mesh.warnings.push(format!(
+                "{}{}: texture coordinates ignored: some faces have them (`f v/vt`) and others not",
+                path.display(),
+                line.map_or(String::new(), |l| format!(":{l}")),
+            ));
+        }
+        mesh.uvs.clear();
     }
     if !undefined.is_empty() {
         // `tobj` keeps the faces in file order and fans a face of n vertices into n − 2
@@ -262,22 +296,29 @@ pub fn load_obj(path: &Path) -> Result<LoadedMesh> {
         mesh.triangle_undefined = per_triangle;
     }
     // Checked on the text above; this guards against a `tobj` that parses differently.
-    if mesh.positions.iter().any(|p| !p.is_finite()) || mesh.normals.iter().any(|n| !n.is_finite())
+    if mesh.positions.iter().any(|p| !p.is_finite())
+        || mesh.normals.iter().any(|n| !n.is_finite())
+        || mesh.uvs.iter().any(|t| !t.is_finite())
     {
-        return Err(Error::parse(path, None, "a vertex or normal is not finite"));
+        return Err(Error::parse(
+            path,
+            None,
+            "a vertex, normal or texture coordinate is not finite",
+        ));
     }
     Ok(mesh)
 }
 
-/// The first `v` or `vn` line (1-based) with a coordinate that parses to NaN or ±∞ (`nan`,
-/// `inf`, `1e39`), and a message naming the vertex (1-based, as OBJ counts).
+/// The first `v`, `vn` or `vt` line (1-based) with a coordinate that parses to NaN or ±∞
+/// (`nan`, `inf`, `1e39`), and a message naming the vertex (1-based, as OBJ counts).
 fn first_non_finite(text: &str) -> Option<(usize, String)> {
-    let (mut nv, mut nvn) = (0usize, 0usize);
+    let (mut nv, mut nvn, mut nvt) = (0usize, 0usize, 0usize);
     for (i, l) in text.lines().enumerate() {
         let mut words = l.split_whitespace();
         let (what, count) = match words.next() {
             Some("v") => ("vertex", &mut nv),
             Some("vn") => ("normal", &mut nvn),
+            Some("vt") => ("texture coordinate", &mut nvt),
             _ => continue,
         };
         *count += 1;
@@ -289,6 +330,17 @@ fn first_non_finite(text: &str) -> Option<(usize, String)> {
         }
     }
     None
+}
+
+/// The first face line (1-based) of an OBJ text with a vertex that has no texture coordinate
+/// index (`f 1 2 3`, `f 1//1 …`).
+fn first_face_without_texcoords(text: &str) -> Option<usize> {
+    text.lines().enumerate().find_map(|(i, l)| {
+        let mut words = l.split_whitespace();
+        let face = words.next() == Some("f");
+        let missing = words.any(|v| v.split('/').nth(1).is_none_or(str::is_empty));
+        (face && missing).then_some(i + 1)
+    })
 }
 
 /// How many faces, polylines and points an OBJ text has, and the line of the first polyline or
@@ -862,6 +914,7 @@ impl Transform {
 
 /// Applies `m` to the positions and (with the inverse transpose) to the normals. A transform
 /// with negative determinant flips the winding so geometric normals keep pointing outwards.
+/// Texture coordinates are per vertex and stay as they are.
 pub fn transform_mesh(mesh: &mut LoadedMesh, m: Mat4) {
     for p in &mut mesh.positions {
         *p = m.transform_point3(*p);
@@ -898,6 +951,9 @@ pub fn smooth_normals(positions: &[Vec3], indices: &[[u32; 3]]) -> Vec<Vec3> {
     }
     acc.into_iter().map(|n| n.normalize_or_zero()).collect()
 }
+
+pub mod ply;
+pub use ply::load_ply;
 
 #[cfg(test)]
 mod tests;

@@ -4,6 +4,7 @@
 pub mod file;
 mod material;
 pub mod mesh;
+pub mod uv;
 
 pub use material::{Material, Roughness, SideIndices, Surface, SMOOTH_ALPHA};
 
@@ -15,7 +16,7 @@ use crate::error::{Error, Result};
 use crate::media::{MediaLibrary, Medium};
 use crate::texture::Texture;
 use file::{Scale, SceneFile};
-use glam::{Vec3, Vec3A};
+use glam::{Vec2, Vec3, Vec3A};
 use mesh::{NormalMode, TriMesh};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -397,6 +398,14 @@ pub struct SurfaceHit {
     pub ng: Vec3A,
     /// Unit shading normal (interpolated vertex normals; equal to `ng` for flat shading).
     pub ns: Vec3A,
+    /// Texture coordinates: each shape's parameterisation ([`uv`]); for a mesh without
+    /// texture coordinates the barycentrics of `p1` and `p2`.
+    pub uv: Vec2,
+    /// The tangent ∂p/∂u in world space, not normalised. For a triangle whose texture
+    /// coordinates are missing or degenerate, the edge p1 − p0 (the barycentric
+    /// parameterisation's, so that anisotropic surfaces keep a consistent frame); zero at a
+    /// sphere's poles and on a degenerate triangle.
+    pub dpdu: Vec3A,
     pub material: u32,
     /// Distance along the ray.
     pub t: f32,
@@ -617,6 +626,7 @@ impl Scene {
             geometries.push(Geometry::Mesh(TriMesh {
                 positions: loaded.positions,
                 normals,
+                uvs: loaded.uvs,
                 indices: loaded.indices,
                 material_ids,
             }));
@@ -661,6 +671,7 @@ impl Scene {
             geometries.push(Geometry::Mesh(TriMesh {
                 positions,
                 normals: Vec::new(),
+                uvs: uv::QUAD_UVS.to_vec(),
                 indices: vec![[0, 1, 2], [0, 2, 3]],
                 material_ids: vec![material; 2],
             }));
@@ -913,7 +924,8 @@ impl Scene {
     }
 
     /// Builds the shading record of `hit` on `ray`: position from the barycentrics (triangles)
-    /// or reprojected onto the surface (spheres), geometric and shading normals, material.
+    /// or reprojected onto the surface (spheres), geometric and shading normals, texture
+    /// coordinates and ∂p/∂u ([`uv`]), material.
     #[inline]
     pub fn shading(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
         match &self.geometries[hit.geom_id as usize] {
@@ -941,10 +953,19 @@ impl Scene {
                         n
                     }
                 };
+                let (uv, dpdu) = if m.uvs.is_empty() {
+                    (Vec2::new(hit.u, hit.v), p1 - p0)
+                } else {
+                    let t = [m.uvs[i0], m.uvs[i1], m.uvs[i2]];
+                    let uv = w * t[0] + hit.u * t[1] + hit.v * t[2];
+                    (uv, uv::triangle_dpdu([p0, p1, p2], t))
+                };
                 SurfaceHit {
                     p,
                     ng,
                     ns,
+                    uv,
+                    dpdu,
                     material: m.material_ids[hit.prim_id as usize],
                     t: hit.t,
                 }
@@ -952,10 +973,13 @@ impl Scene {
             Geometry::Sphere(s) => {
                 let n = (ray.at(hit.t) - s.center).normalize_or_zero();
                 let p = s.center + s.radius * n;
+                let n = Vec3A::from(n);
                 SurfaceHit {
                     p: p.into(),
-                    ng: n.into(),
-                    ns: n.into(),
+                    ng: n,
+                    ns: n,
+                    uv: uv::sphere_uv(n),
+                    dpdu: uv::sphere_dpdu(s.radius * n),
                     material: s.material,
                     t: hit.t,
                 }

@@ -460,3 +460,214 @@ fn mtl_texture_maps_are_warned_about() {
     );
     assert!(load_obj(&p).unwrap().warnings.is_empty());
 }
+
+/// A mesh of the tests' data (`tests/data/meshes/`).
+fn fixture(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/meshes")
+        .join(name)
+}
+
+#[test]
+fn obj_texture_coordinates_are_flipped_and_keep_seams() {
+    let m = load_obj(&fixture("seam.obj")).unwrap();
+    // Positions 1 and 3 have two texture coordinates each: 6 vertices for 4 positions.
+    assert_eq!(m.positions.len(), 6);
+    assert_eq!(m.uvs.len(), 6);
+    assert!(m.warnings.is_empty(), "{:?}", m.warnings);
+    let corner = |t: usize, k: usize| {
+        let i = m.indices[t][k] as usize;
+        (m.positions[i], m.uvs[i])
+    };
+    // `vt` counts v up from the image's bottom: stored as 1 − v.
+    assert_eq!(corner(0, 0), (Vec3::ZERO, Vec2::new(0.0, 1.0)));
+    assert_eq!(
+        corner(0, 2),
+        (Vec3::new(1.0, 1.0, 0.0), Vec2::new(1.0, 0.0))
+    );
+    assert_eq!(corner(1, 0), (Vec3::ZERO, Vec2::new(0.5, 0.5)));
+    assert_eq!(
+        corner(1, 1),
+        (Vec3::new(1.0, 1.0, 0.0), Vec2::new(0.25, 0.25))
+    );
+}
+
+#[test]
+fn obj_faces_with_and_without_texture_coordinates_drop_them_with_a_warning() {
+    let folder = tempfile::tempdir().unwrap();
+    let p = tmp(
+        &folder,
+        "mixed.obj",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\nf 2 4 3\n",
+    );
+    let m = load_obj(&p).unwrap();
+    assert!(m.uvs.is_empty());
+    assert_eq!(m.warnings.len(), 1, "{:?}", m.warnings);
+    assert!(
+        m.warnings[0].contains("mixed.obj:9: texture coordinates ignored"),
+        "{:?}",
+        m.warnings
+    );
+    // Without any `vt` there is nothing to warn about.
+    let p = tmp(&folder, "none.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    let m = load_obj(&p).unwrap();
+    assert!(m.uvs.is_empty() && m.warnings.is_empty());
+    let p = tmp(
+        &folder,
+        "nan.obj",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 nan\nf 1/1 2/1 3/1\n",
+    );
+    let e = load_obj(&p).unwrap_err().to_string();
+    assert!(
+        e.ends_with("nan.obj:4: texture coordinate 1 is not finite"),
+        "{e}"
+    );
+}
+
+#[test]
+fn ply_ascii_and_binary_of_both_endians_load_the_same_mesh() {
+    let ascii = load_mesh(&fixture("octahedron-ascii.ply")).unwrap();
+    assert_eq!(ascii.positions.len(), 6);
+    assert_eq!(ascii.indices.len(), 8);
+    assert_eq!(ascii.uvs.len(), 6);
+    assert!(ascii.normals.is_empty());
+    for name in ["octahedron-le.ply", "octahedron-be.ply"] {
+        let m = load_mesh(&fixture(name)).unwrap();
+        assert_eq!(m.positions, ascii.positions, "{name}");
+        assert_eq!(m.uvs, ascii.uvs, "{name}");
+        assert_eq!(m.indices, ascii.indices, "{name}");
+        assert_eq!(m.triangle_materials, vec![None; 8], "{name}");
+    }
+    // The OBJ of the same octahedron: the same triangles and, `vt` flipped, the same uvs.
+    let obj = load_mesh(&fixture("octahedron.obj")).unwrap();
+    let corners = |m: &LoadedMesh| -> Vec<(Vec3, Vec2)> {
+        m.indices
+            .iter()
+            .flatten()
+            .map(|&i| (m.positions[i as usize], m.uvs[i as usize]))
+            .collect()
+    };
+    assert_eq!(corners(&obj), corners(&ascii));
+}
+
+/// An ASCII PLY of one quad with the vertex properties `props` (after `x y z`) and `values` a
+/// vertex (after its position).
+fn ply_quad(props: &str, values: [&str; 4]) -> String {
+    let mut s = "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n".to_string();
+    for p in props.split_whitespace() {
+        s += &format!("property float {p}\n");
+    }
+    s += "element face 1\nproperty list uchar int vertex_indices\nend_header\n";
+    for (p, v) in ["0 0 0", "1 0 0", "1 1 0", "0 1 0"].iter().zip(values) {
+        s += &format!("{p} {v}\n");
+    }
+    s + "4 0 1 2 3\n"
+}
+
+#[test]
+fn ply_texture_coordinates_go_by_any_common_name() {
+    let folder = tempfile::tempdir().unwrap();
+    let uvs = ["0 0", "1 0", "1 1", "0 1"];
+    for names in ["u v", "s t", "texture_u texture_v", "texture_s texture_t"] {
+        let p = tmp(&folder, "q.ply", &ply_quad(names, uvs));
+        let m = load_ply(&p).unwrap();
+        assert_eq!(m.indices, vec![[0, 1, 2], [0, 2, 3]], "{names}");
+        assert_eq!(m.uvs[2], Vec2::ONE, "{names}");
+        assert_eq!(m.uvs[1], Vec2::X, "{names}");
+    }
+    // Two pairs: the first of the list wins, whatever the header's order.
+    let p = tmp(
+        &folder,
+        "two.ply",
+        &ply_quad("s t u v", ["9 9 0 0", "9 9 1 0", "9 9 1 1", "9 9 0 1"]),
+    );
+    assert_eq!(load_ply(&p).unwrap().uvs[2], Vec2::ONE);
+    // Half a pair is no pair; normals need all three components.
+    let p = tmp(
+        &folder,
+        "half.ply",
+        &ply_quad("u nx ny", ["0 0 0", "1 0 0", "1 0 0", "0 0 0"]),
+    );
+    let m = load_ply(&p).unwrap();
+    assert!(m.uvs.is_empty() && m.normals.is_empty());
+    let p = tmp(
+        &folder,
+        "n.ply",
+        &ply_quad("nx ny nz", ["0 0 1", "0 0 1", "0 0 1", "0 0 1"]),
+    );
+    assert_eq!(load_ply(&p).unwrap().normals, vec![Vec3::Z; 4]);
+}
+
+#[test]
+fn ply_integer_properties_are_read() {
+    let folder = tempfile::tempdir().unwrap();
+    let text = "ply\nformat ascii 1.0\nelement vertex 3\nproperty char x\nproperty short y\nproperty uint z\nproperty uchar u\nproperty int v\nelement face 1\nproperty list int ushort vertex_index\nend_header\n-1 0 0 0 0\n1 0 0 1 0\n0 2 7 0 1\n3 0 1 2\n";
+    let m = load_ply(&tmp(&folder, "i.ply", text)).unwrap();
+    assert_eq!(m.positions[0], Vec3::new(-1.0, 0.0, 0.0));
+    assert_eq!(m.positions[2], Vec3::new(0.0, 2.0, 7.0));
+    assert_eq!(m.uvs[1], Vec2::X);
+    assert_eq!(m.indices, vec![[0, 1, 2]]);
+}
+
+#[test]
+fn malformed_ply_files_are_one_line_errors() {
+    let folder = tempfile::tempdir().unwrap();
+    let head = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+    let cases = [
+        ("0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n", "x.ply:13: face 0: vertex index 3 is out of range 0..3"),
+        ("0 0 0\n1 0 0\n0 1 0\n3 0 -1 2\n", "x.ply:13: face 0: vertex index -1 is out of range 0..3"),
+        ("0 0 0\n1 0 0\n0 1 0\n2 0 1\n", "x.ply:13: face 0: a face needs at least 3 vertices, found 2"),
+        ("0 0 0\nnan 0 0\n0 1 0\n3 0 1 2\n", "x.ply:11: vertex 1: 'nan' is not a finite number"),
+        ("0 0 0\n1 0 0\n0 1e39 0\n3 0 1 2\n", "x.ply:12: vertex 2: the position is not finite"),
+        ("0 0 0\n1 0 0\n", "x.ply:3: the header declares 3 'vertex' elements, which with those before them need at least 18 bytes: the file has 12 after its header"),
+        ("0.5 0.5 0.5\n0.5 0.5 0.5\n0.5 0.5 0.5\n", "x.ply:13: the file ends before the 1 'face' elements the header declares"),
+        ("0 0 0\n1 x 0\n0 1 0\n3 0 1 2\n", "x.ply:11: vertex 1: 'x' is not a number"),
+        ("0 0 0\n1 0\n0 1 0\n3 0 1 2\n", "x.ply:11: invalid 'vertex' data: "),
+    ];
+    for (body, expect) in cases {
+        let p = tmp(&folder, "x.ply", &format!("{head}{body}"));
+        let e = load_ply(&p).unwrap_err().to_string();
+        assert!(e.contains(expect), "{body:?}: {e}");
+        assert!(!e.contains('\n'), "{e}");
+    }
+    let headers = [
+        ("OFF\n3 1 0\n", "x.ply:1: invalid PLY header"),
+        ("ply\nformat ascii 1.0\nelement vertex 3\nproperty flaot x\nend_header\n", "x.ply:4: invalid PLY header"),
+        ("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n", "invalid PLY header"),
+        ("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n0 0\n", "x.ply:3: the vertex element has no scalar property `z`"),
+        ("ply\nformat ascii 1.0\nelement vertex 4000000000\nproperty float x\nend_header\n0\n", "x.ply:3: the header declares 4000000000 'vertex' elements"),
+        ("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n", "x.ply: the file has no faces"),
+        ("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar float vertex_indices\nend_header\n0 0 0\n3 0 0 0\n", "x.ply:7: the face's vertex_indices must be a list of integers"),
+        ("ply\nformat ascii 1.0\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n3 0 0 0\n", "x.ply: the header has no `element vertex`"),
+    ];
+    for (text, expect) in headers {
+        let p = tmp(&folder, "x.ply", text);
+        let e = load_ply(&p).unwrap_err().to_string();
+        assert!(e.contains(expect), "{text:?}: {e}");
+        assert!(!e.contains('\n'), "{e}");
+    }
+    let dir = folder.path().join("d.ply");
+    std::fs::create_dir(&dir).unwrap();
+    let e = load_mesh(&dir).unwrap_err().to_string();
+    assert!(e.ends_with("d.ply: a folder, not a mesh file"), "{e}");
+}
+
+#[test]
+fn a_binary_ply_cut_or_corrupted_anywhere_is_an_error_not_a_panic() {
+    let bytes = std::fs::read(fixture("octahedron-le.ply")).unwrap();
+    let folder = tempfile::tempdir().unwrap();
+    let p = folder.path().join("c.ply");
+    for len in 0..bytes.len() {
+        std::fs::write(&p, &bytes[..len]).unwrap();
+        assert!(load_ply(&p).is_err(), "cut at {len}");
+    }
+    // Every byte set to 0xFF in turn: errors or meshes, never a panic.
+    for i in 0..bytes.len() {
+        let mut b = bytes.clone();
+        b[i] = 0xFF;
+        std::fs::write(&p, &b).unwrap();
+        if let Err(e) = load_ply(&p) {
+            assert!(!e.to_string().contains('\n'), "{e}");
+        }
+    }
+}
