@@ -41,11 +41,20 @@ pub fn load_ply(path: &Path) -> Result<LoadedMesh> {
     let header = Parser::<Skip>::new()
         .read_header(&mut reader)
         .map_err(|e| {
-            Error::parse(
-                path,
-                e.line(),
-                format!("invalid PLY header: {}", one_line(&e)),
-            )
+            // The parser's message for a line its grammar refuses prints the grammar.
+            let what = match (e.kind(), e.line()) {
+                (std::io::ErrorKind::InvalidInput, Some(1)) => {
+                    format!(
+                        "the file does not start with 'ply' (found '{}')",
+                        quoted(&bytes, 1)
+                    )
+                }
+                (std::io::ErrorKind::InvalidInput, Some(l)) => {
+                    format!("cannot read '{}'", quoted(&bytes, l))
+                }
+                _ => one_line(&e),
+            };
+            Error::parse(path, e.line(), format!("invalid PLY header: {what}"))
         })?;
     let header_text = &bytes[..bytes.len() - reader.get_ref().len()];
     let layout = Layout::of(path, &header, header_text, reader.get_ref().len())?;
@@ -65,9 +74,16 @@ pub fn load_ply(path: &Path) -> Result<LoadedMesh> {
             } else {
                 let k = line.map_or(0, |l| l.saturating_sub(first_line));
                 let bad = line.and_then(|l| bad_word(&bytes, l));
+                let message = one_line(&e);
                 match bad {
                     Some(word) => format!("{} {k}: {word}", element.name),
-                    None => format!("invalid '{}' data: {}", element.name, one_line(&e)),
+                    None if text && message.contains(", but found ") => {
+                        format!(
+                            "{} {k}: fewer values than the header declares",
+                            element.name
+                        )
+                    }
+                    None => format!("invalid '{}' data: {message}", element.name),
                 }
             };
             Error::parse(path, line, what)
@@ -286,10 +302,23 @@ fn header_line(header: &[u8], words: &[&str]) -> Option<usize> {
         .map(|i| i + 1)
 }
 
+/// Line `line` (1-based) of a file, trimmed and cut to a length fit to quote.
+fn quoted(bytes: &[u8], line: usize) -> String {
+    let text = bytes
+        .split(|&b| b == b'\n')
+        .nth(line.saturating_sub(1))
+        .unwrap_or(&[]);
+    String::from_utf8_lossy(text)
+        .trim()
+        .chars()
+        .take(60)
+        .collect()
+}
+
 /// What is wrong with the first word of line `line` (1-based) of a text PLY file that is not
 /// a number, if one is not: the parser's own message quotes its grammar.
 fn bad_word(bytes: &[u8], line: usize) -> Option<String> {
-    let text = bytes.split(|&b| b == b'\n').nth(line - 1)?;
+    let text = bytes.split(|&b| b == b'\n').nth(line.checked_sub(1)?)?;
     let text = String::from_utf8_lossy(text);
     let number = |w: &str| {
         let digits = w.trim_start_matches(['-', '+']);

@@ -622,7 +622,8 @@ fn malformed_ply_files_are_one_line_errors() {
         ("0 0 0\n1 0 0\n", "x.ply:3: the header declares 3 'vertex' elements, which with those before them need at least 18 bytes: the file has 12 after its header"),
         ("0.5 0.5 0.5\n0.5 0.5 0.5\n0.5 0.5 0.5\n", "x.ply:13: the file ends before the 1 'face' elements the header declares"),
         ("0 0 0\n1 x 0\n0 1 0\n3 0 1 2\n", "x.ply:11: vertex 1: 'x' is not a number"),
-        ("0 0 0\n1 0\n0 1 0\n3 0 1 2\n", "x.ply:11: invalid 'vertex' data: "),
+        ("0 0 0\n1 0\n0 1 0\n3 0 1 2\n", "x.ply:11: vertex 1: fewer values than the header declares"),
+        ("0 0 0\n1 0 0\n0 1 0\n3 0 1\n", "x.ply:13: face 0: fewer values than the header declares"),
     ];
     for (body, expect) in cases {
         let p = tmp(&folder, "x.ply", &format!("{head}{body}"));
@@ -631,8 +632,8 @@ fn malformed_ply_files_are_one_line_errors() {
         assert!(!e.contains('\n'), "{e}");
     }
     let headers = [
-        ("OFF\n3 1 0\n", "x.ply:1: invalid PLY header"),
-        ("ply\nformat ascii 1.0\nelement vertex 3\nproperty flaot x\nend_header\n", "x.ply:4: invalid PLY header"),
+        ("OFF\n3 1 0\n", "x.ply:1: invalid PLY header: the file does not start with 'ply' (found 'OFF')"),
+        ("ply\nformat ascii 1.0\nelement vertex 3\nproperty flaot x\nend_header\n", "x.ply:4: invalid PLY header: cannot read 'property flaot x'"),
         ("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n", "invalid PLY header"),
         ("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n0 0\n", "x.ply:3: the vertex element has no scalar property `z`"),
         ("ply\nformat ascii 1.0\nelement vertex 4000000000\nproperty float x\nend_header\n0\n", "x.ply:3: the header declares 4000000000 'vertex' elements"),
