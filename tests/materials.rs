@@ -207,6 +207,7 @@ on_each_backend!(
     rough_gold_is_between_smooth_and_lossy,
     masks_null_and_sides,
     checkerboard_texture_shows_its_colours,
+    anisotropy_follows_the_surface_tangent,
 );
 
 /// The scene format's names of kinds, and the MTL aliases.
@@ -261,5 +262,79 @@ material = "d"
     assert!(
         b.coating.is_some(),
         "a plastic's coating is prepared when built"
+    );
+}
+
+/// Anisotropic roughness follows the surface's ∂p/∂u: a rough mirror quad lit by a sun that
+/// lies off the mirror direction along u shows a brighter highlight when the lobe is wide
+/// along u than when it is wide along v.
+fn anisotropy_follows_the_surface_tangent(backend: Backend) {
+    let dir = common::temp_dir(&format!("materials-anisotropy-{}", backend.name()));
+    let render = |au: f32, av: f32| {
+        let text = SceneHead {
+            camera: Some(([0.0, 0.0, 3.0], [0.0; 3], 30.0)),
+            width: 16,
+            height: 16,
+            spp: 16,
+            mode: Some("rgb"),
+            background: "color = [0, 0, 0]",
+            ..SceneHead::DEFAULT
+        }
+        .scene(&format!(
+            "[sun]\ndirection = [0.6, 0, 1]\nirradiance = [1, 1, 1]\n\
+             [[material]]\nname = \"m\"\ntype = \"mirror\"\ndistribution = \"ggx\"\nalpha_u = {au}\nalpha_v = {av}\n\
+             [[quad]]\ncorner = [-2, -2, 0]\nedge1 = [4, 0, 0]\nedge2 = [0, 4, 0]\nmaterial = \"m\"\n"
+        ));
+        let (out, _) = common::render_toml(&text, &dir, backend);
+        out.film.mean().x
+    };
+    let (wide_u, wide_v) = (render(0.5, 0.05), render(0.05, 0.5));
+    assert!(
+        wide_u > 1.5 * wide_v,
+        "wide along u {wide_u}, along v {wide_v}"
+    );
+}
+
+/// An MTL library's `map_Kd` becomes the diffuse texture, `Pr` the roughness α = Pr², and
+/// `Ns` a metal's α = √(2/(Ns + 2)); `Ns` 1000 is smooth.
+#[test]
+fn mtl_maps_and_roughness() {
+    let dir = common::temp_dir("materials-mtl");
+    image::RgbImage::from_pixel(2, 2, image::Rgb([255, 128, 0]))
+        .save(dir.join("wood.png"))
+        .unwrap();
+    // Metals take their index from the MPML library: named after its gold and copper.
+    std::fs::write(
+        dir.join("m.mtl"),
+        "newmtl wood\nKd 1 1 1\nmap_Kd wood.png\n\
+         newmtl gold\nillum 11\nPr 0.5\n\
+         newmtl copper\nillum 11\nNs 98\n\
+         newmtl mirror\nillum 3\nNs 1000\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("m.obj"),
+        "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 0 1\n\
+         usemtl wood\nf 1/1 2/2 3/3\nusemtl gold\nf 2/2 4/1 3/3\nusemtl copper\nf 1/1 3/3 4/2\nusemtl mirror\nf 1/1 2/2 4/3\n",
+    )
+    .unwrap();
+    let text = SceneHead::DEFAULT.scene("[[mesh]]\npath = \"m.obj\"\n");
+    let scene = common::build_toml(&text, &dir);
+    let m = |name: &str| scene.materials.iter().find(|m| m.name == name).unwrap();
+    let alpha = |name: &str| m(name).roughness.as_ref().map(|r| r.alpha_u);
+    assert!(m("wood").kd_texture.is_some());
+    assert_eq!(alpha("gold"), Some(0.25));
+    let want = (2.0f32 / 100.0).sqrt();
+    assert!((alpha("copper").unwrap() - want).abs() < 1e-6);
+    assert_eq!(alpha("mirror"), None);
+    // The texture's sRGB values: 255 → 1, 128 → 0.216, 0 → 0.
+    let kd = m("wood")
+        .kd_texture
+        .as_ref()
+        .unwrap()
+        .eval(glam::Vec2::splat(0.5));
+    assert!(
+        (kd - glam::Vec3::new(1.0, 0.2158, 0.0)).abs().max_element() < 1e-3,
+        "{kd}"
     );
 }

@@ -36,6 +36,7 @@ impl Conductor {
         }
     }
 
+    #[inline]
     pub fn lobes(&self) -> Lobe {
         match self.microfacet {
             None => Lobe::REFLECTION | Lobe::SPECULAR,
@@ -43,10 +44,12 @@ impl Conductor {
         }
     }
 
+    #[inline]
     fn fresnel(&self, cos: f32) -> Vec4 {
         fresnel_conductor(cos, self.eta, self.kappa) * self.tint
     }
 
+    #[inline]
     pub fn sample(&self, wo: Vec3, u: Vec2) -> Option<BsdfSample> {
         if wo.z <= 0.0 {
             return None;

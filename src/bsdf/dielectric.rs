@@ -46,6 +46,7 @@ impl Dielectric {
         }
     }
 
+    #[inline]
     pub fn lobes(&self) -> Lobe {
         let kind = if self.microfacet.is_some() {
             Lobe::GLOSSY
@@ -61,6 +62,7 @@ impl Dielectric {
     }
 
     /// η' = η_t/η_i per lane for a path arriving from the side of `wo`.
+    #[inline]
     fn eta_along(&self, outside: bool) -> Vec4 {
         if outside {
             self.eta
@@ -69,6 +71,7 @@ impl Dielectric {
         }
     }
 
+    #[inline]
     pub fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
         if wo.z == 0.0 {
             return None;
@@ -79,6 +82,7 @@ impl Dielectric {
         }
     }
 
+    #[inline]
     fn sample_smooth(&self, wo: Vec3, u_lobe: f32) -> Option<BsdfSample> {
         let outside = wo.z > 0.0;
         let refracted = refract_about(wo, Vec3::Z, self.eta[self.hero]);
@@ -110,6 +114,7 @@ impl Dielectric {
 
     /// Both lobes of a smooth interface with their full weights: reflection F·tint, and
     /// (unless the hero is totally reflected) refraction (1 − F)·tint / η'², η' = η_t/η_i.
+    #[inline]
     pub fn branches(&self, wo: Vec3) -> [Option<BsdfSample>; 2] {
         if wo.z == 0.0 {
             return [None, None];

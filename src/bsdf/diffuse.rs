@@ -18,6 +18,7 @@ impl Diffuse {
         Diffuse { reflectance }
     }
 
+    #[inline]
     pub fn sample(&self, wo: Vec3, u: Vec2) -> Option<BsdfSample> {
         if wo.z <= 0.0 {
             return None;
@@ -34,6 +35,7 @@ impl Diffuse {
     }
 
     /// **f = ρ/π** where both directions are in front.
+    #[inline]
     pub fn eval(&self, wo: Vec3, wi: Vec3) -> Vec4 {
         if wo.z <= 0.0 || wi.z <= 0.0 {
             return Vec4::ZERO;

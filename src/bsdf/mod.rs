@@ -106,6 +106,7 @@ pub struct Frame {
 
 impl Frame {
     /// A frame about the unit normal `n`, its tangents chosen by `n` alone.
+    #[inline]
     pub fn from_normal(n: Vec3) -> Self {
         let (s, t) = n.any_orthonormal_pair();
         Frame { s, t, n }
@@ -114,6 +115,8 @@ impl Frame {
     /// A frame about the unit normal `n` whose x axis is `tangent` made orthogonal to `n`
     /// (anisotropic roughness follows it); `from_normal` where the tangent is parallel to `n`.
     pub fn from_normal_tangent(n: Vec3, tangent: Vec3) -> Self {
+        // Relative to the tangent's own length (∂p/∂u scales with the mesh).
+        let tangent = tangent.normalize_or_zero();
         let s = tangent - n * n.dot(tangent);
         let len = s.length();
         if len.is_nan() || len <= 1e-6 {
@@ -127,10 +130,12 @@ impl Frame {
         }
     }
 
+    #[inline]
     pub fn to_local(&self, v: Vec3) -> Vec3 {
         Vec3::new(v.dot(self.s), v.dot(self.t), v.dot(self.n))
     }
 
+    #[inline]
     pub fn to_world(&self, v: Vec3) -> Vec3 {
         v.x * self.s + v.y * self.t + v.z * self.n
     }
@@ -152,6 +157,7 @@ impl Bsdf {
     /// Samples a direction for `wo`; `u_lobe` chooses among lobes, `u` the direction in it.
     /// `None` where the sample carries nothing (below the surface, total internal reflection
     /// of a rough facet's refraction, a zero density).
+    #[inline]
     pub fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
         match self {
             Bsdf::Diffuse(b) => b.sample(wo, u),
@@ -164,6 +170,7 @@ impl Bsdf {
     }
 
     /// f(wo, wi) per lane, without the cosine; 0 for delta lobes.
+    #[inline]
     pub fn eval(&self, wo: Vec3, wi: Vec3) -> Vec4 {
         match self {
             Bsdf::Diffuse(b) => b.eval(wo, wi),
@@ -190,6 +197,7 @@ impl Bsdf {
     /// with its full weight f·|cos θ_i| (not divided by a probability of choosing it), so that
     /// following both is the course's splitting **L = R L_r + (η_i/η_t)² (1 − R) L_t**.
     /// `None` for every other BSDF (one sampled direction estimates it).
+    #[inline]
     pub fn delta_branches(&self, wo: Vec3) -> Option<[Option<BsdfSample>; 2]> {
         match self {
             Bsdf::Dielectric(b) if b.microfacet.is_none() => Some(b.branches(wo)),
@@ -199,6 +207,7 @@ impl Bsdf {
     }
 
     /// Every lobe this BSDF has.
+    #[inline]
     pub fn lobes(&self) -> Lobe {
         match self {
             Bsdf::Diffuse(_) => Lobe::REFLECTION | Lobe::DIFFUSE,
@@ -242,6 +251,7 @@ impl SurfaceBsdf {
     }
 
     /// [`Bsdf::sample`] through the adapters; `u_lobe` also chooses the mask's pass-through.
+    #[inline]
     pub fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
         let mut u_lobe = u_lobe;
         if self.opacity < 1.0 {
@@ -263,6 +273,7 @@ impl SurfaceBsdf {
         Some(s)
     }
 
+    #[inline]
     pub fn eval(&self, wo: Vec3, wi: Vec3) -> Vec4 {
         let flip = self.side(wo);
         self.opacity
@@ -283,6 +294,7 @@ impl SurfaceBsdf {
 
     /// [`Bsdf::delta_branches`] of an opaque surface; `None` where a mask lets light through
     /// (its pass-through and the inner BSDF are sampled as one).
+    #[inline]
     pub fn delta_branches(&self, wo: Vec3) -> Option<[Option<BsdfSample>; 2]> {
         if self.opacity < 1.0 || (self.two_sided && wo.z < 0.0) {
             return None;
@@ -290,6 +302,7 @@ impl SurfaceBsdf {
         self.bsdf.delta_branches(wo)
     }
 
+    #[inline]
     pub fn lobes(&self) -> Lobe {
         let mut lobes = self.bsdf.lobes();
         if self.opacity < 1.0 {

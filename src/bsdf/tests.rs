@@ -137,7 +137,7 @@ fn sampling_matches_the_pdf_by_chi2() {
         &format!("| case | p-value |\n|---|---|\n{}", {
             let rows: Vec<String> = results
                 .iter()
-                .map(|(name, r)| format!("| {name} | {:.3} |", r.p_value))
+                .map(|(name, r)| format!("| {name} | {:.3e} |", r.p_value))
                 .collect();
             rows.join("\n")
         }),

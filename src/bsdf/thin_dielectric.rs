@@ -30,6 +30,7 @@ impl ThinDielectric {
     }
 
     /// Both lobes with their full weights R' and T' = 1 − R'.
+    #[inline]
     pub fn branches(&self, wo: Vec3) -> [Option<BsdfSample>; 2] {
         if wo.z == 0.0 {
             return [None, None];

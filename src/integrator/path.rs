@@ -27,7 +27,7 @@
 use super::termination::{self, Termination};
 use crate::accel::Hit;
 use crate::accel::{Ray, Traverse};
-use crate::bsdf::{BsdfSample, Frame, SurfaceBsdf};
+use crate::bsdf::{BsdfSample, Frame, Lobe, SurfaceBsdf};
 use crate::integrator::RayCounts;
 use crate::optics;
 use crate::rng::Rng;
@@ -663,16 +663,24 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         } else {
             SideIndices::default()
         };
-        let (uv, dpdu) = surface_coordinates(sh);
+        let (uv, dpdu) = (sh.uv, Vec3::from(sh.dpdu));
         let bsdf = material.bsdf(uv, &self.colour, &media);
         // The shading frame on the geometric normal's side; the geometric frame where the
         // shading normal puts the viewer on the other side than the surface does.
+        // Only anisotropic roughness needs the frame to follow ∂p/∂u.
         let ns = Vec3::from(sh.ns);
         let ns = if ns.dot(ng) < 0.0 { -ns } else { ns };
-        let shading = Frame::from_normal_tangent(ns, dpdu);
-        let geometric = || Frame::from_normal_tangent(ng, dpdu);
-        let frame = if shading.to_local(-d).z * d_ng < 0.0 {
-            shading
+        let anisotropic = material.is_anisotropic();
+        let frame_about = |n: Vec3| {
+            if anisotropic {
+                Frame::from_normal_tangent(n, dpdu)
+            } else {
+                Frame::from_normal(n)
+            }
+        };
+        let geometric = || frame_about(ng);
+        let frame = if d.dot(ns) * d_ng > 0.0 {
+            frame_about(ns)
         } else {
             geometric()
         };
@@ -694,19 +702,22 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         if split {
             if let Some(branches) = bsdf.delta_branches(wo) {
                 // Both branches in the frame where both are consistent with the geometry.
-                let consistent = |f: &Frame, b: &[Option<BsdfSample>; 2]| {
-                    b.iter().flatten().all(|s| next.consistent(f, s))
+                let in_world = |f: &Frame, b: [Option<BsdfSample>; 2]| {
+                    b.map(|s| s.map(|s| (f.to_world(s.wi), s)))
                 };
-                let (frame, branches) = if consistent(&frame, &branches) {
-                    (frame, branches)
-                } else {
+                let mut world = in_world(&frame, branches);
+                if !world
+                    .iter()
+                    .flatten()
+                    .all(|(dir, s)| next.consistent(*dir, s.lobe))
+                {
                     let geometric = geometric();
                     let wo = geometric.to_local(-d);
-                    (geometric, bsdf.delta_branches(wo).unwrap_or([None, None]))
-                };
-                for s in branches.into_iter().flatten() {
+                    world = in_world(&geometric, bsdf.delta_branches(wo).unwrap_or([None, None]));
+                }
+                for (dir, s) in world.into_iter().flatten() {
                     let w = s.weight * self.active;
-                    self.follow(&next, &frame, &s, w);
+                    self.follow(&next, dir, s.lobe, w);
                 }
                 return direct;
             }
@@ -717,23 +728,21 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         let Some(mut s) = bsdf.sample(wo, u_lobe, u) else {
             return direct;
         };
-        let mut frame = frame;
-        if !next.consistent(&frame, &s) {
+        let mut dir = frame.to_world(s.wi);
+        if !next.consistent(dir, s.lobe) {
             if s.lobe.is_specular() {
                 // A delta lobe of a shading normal far from the facet's: the geometric normal's.
                 let geometric = geometric();
                 let Some(g) = bsdf.sample(geometric.to_local(-d), u_lobe, u) else {
                     return direct;
                 };
-                (frame, s) = (geometric, g);
+                (dir, s) = (geometric.to_world(g.wi), g);
             } else if s.lobe.is_transmission() {
                 return direct;
             } else {
                 // A reflection sent below the surface by a tilted shading normal: mirrored
                 // across the geometric tangent plane.
-                let wi = frame.to_world(s.wi);
-                let wi = (wi - 2.0 * wi.dot(ng) * ng).normalize();
-                s.wi = frame.to_local(wi);
+                dir = (dir - 2.0 * dir.dot(ng) * ng).normalize();
             }
         }
         let mut w = s.weight * self.active;
@@ -743,7 +752,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
             };
             w *= f;
         }
-        self.follow(&next, &frame, &s, w);
+        self.follow(&next, dir, s.lobe, w);
         direct
     }
 
@@ -772,18 +781,17 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         f * wi.z.abs() * self.colour.illuminant(sun.irradiance) * self.active
     }
 
-    /// Queues the continuation along sample `s` (local to `frame`) with event weight `w`
+    /// Queues the continuation in world direction `dir` of lobe `lobe` with event weight `w`
     /// (over the active lanes; roulette applied): a reflection in the same media, a
     /// transmission in the media on the far side of an interface.
     #[inline]
-    fn follow(&mut self, next: &Next, frame: &Frame, s: &BsdfSample, w: Vec4) {
+    fn follow(&mut self, next: &Next, dir: Vec3, lobe: Lobe, w: Vec4) {
         let weight = next.at.beta * w;
         if weight == Vec4::ZERO {
             return;
         }
-        let dir = frame.to_world(s.wi);
         let ray = spawn(next.p, next.ng, dir, self.offset_floor);
-        let (kind, stack) = if s.lobe.is_transmission() {
+        let (kind, stack) = if lobe.is_transmission() {
             let stack = if next.interface {
                 next.through
             } else {
@@ -818,24 +826,17 @@ struct Next {
 }
 
 impl Next {
-    /// Whether sample `s` (local to `frame`) leaves on the side of the geometric surface its
-    /// lobe says: a reflection on the viewer's, a transmission on the other.
+    /// Whether a continuation in world direction `dir` leaves on the side of the geometric
+    /// surface its lobe says: a reflection on the viewer's, a transmission on the other.
     #[inline]
-    fn consistent(&self, frame: &Frame, s: &BsdfSample) -> bool {
-        let side = frame.to_world(s.wi).dot(self.ng) * self.viewer_side;
-        if s.lobe.is_transmission() {
+    fn consistent(&self, dir: Vec3, lobe: Lobe) -> bool {
+        let side = dir.dot(self.ng) * self.viewer_side;
+        if lobe.is_transmission() {
             side < 0.0
         } else {
             side > 0.0
         }
     }
-}
-
-/// The surface coordinates of a hit and the tangent ∂p/∂u (zero where undefined: the frame
-/// then takes any tangent).
-#[inline]
-fn surface_coordinates(_sh: &SurfaceHit) -> (Vec2, Vec3) {
-    (Vec2::ZERO, Vec3::ZERO)
 }
 
 /// A path arriving at a vertex: its bounces so far, the media it travels in, and its

@@ -230,6 +230,14 @@ impl Material {
         }
     }
 
+    /// Whether the roughness differs along u and v (the BSDF frame then follows ∂p/∂u).
+    #[inline]
+    pub fn is_anisotropic(&self) -> bool {
+        self.roughness
+            .as_ref()
+            .is_some_and(|r| r.texture.is_none() && r.alpha_u != r.alpha_v)
+    }
+
     /// The microfacet distribution at `uv`, `None` where smooth.
     #[inline]
     fn microfacet(&self, uv: Vec2) -> Option<Microfacet> {
