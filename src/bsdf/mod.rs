@@ -69,6 +69,15 @@ impl Lobe {
         self.contains(Lobe::TRANSMISSION)
     }
 
+    /// Whether sampling must choose between lobes (both reflection and transmission, or more
+    /// than one kind of scattering): only then does `sample` read its `u_lobe`.
+    pub const fn has_several(self) -> bool {
+        let kinds = (self.0 & Lobe::DIFFUSE.0 != 0) as u8
+            + (self.0 & Lobe::GLOSSY.0 != 0) as u8
+            + (self.0 & Lobe::SPECULAR.0 != 0) as u8;
+        kinds > 1 || self.contains(Lobe::REFLECTION.with(Lobe::TRANSMISSION))
+    }
+
     /// Whether some lobe has a density that a light sample can meet (diffuse or glossy).
     pub const fn has_non_specular(self) -> bool {
         self.0 & (Lobe::DIFFUSE.0 | Lobe::GLOSSY.0) != 0

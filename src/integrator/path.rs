@@ -722,9 +722,20 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
                 return direct;
             }
         }
-        let u_lobe = self.rng().uniform();
-        let (u1, u2) = self.rng().uniform2();
-        let u = Vec2::new(u1, u2);
+        // Random numbers only for the choices the BSDF has: none for a single delta lobe (a
+        // mirror), a lobe choice where it has several, a direction where one is not delta.
+        let lobes = bsdf.lobes();
+        let u_lobe = if lobes.has_several() {
+            self.rng().uniform()
+        } else {
+            0.5
+        };
+        let u = if lobes.has_non_specular() {
+            let (u1, u2) = self.rng().uniform2();
+            Vec2::new(u1, u2)
+        } else {
+            Vec2::splat(0.5)
+        };
         let Some(mut s) = bsdf.sample(wo, u_lobe, u) else {
             return direct;
         };
