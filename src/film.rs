@@ -8,9 +8,10 @@
 //! written in place, never replaced.
 
 pub mod output;
+pub mod state;
 
 use crate::error::{Error, Result};
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 use std::path::Path;
 
 /// Accumulated radiance of a `width × height` image, row-major from the top-left pixel.
@@ -18,10 +19,15 @@ use std::path::Path;
 pub struct Film {
     pub width: u32,
     pub height: u32,
-    /// Sum of the samples of each pixel.
-    pub sum: Vec<Vec3>,
-    /// Number of samples of each pixel.
+    /// Sum of the samples of each pixel, in f64: a pixel's sum is then the same (to far below
+    /// an f32 mean's last bit) in whatever groups its samples were added — passes, a render's
+    /// parts merged ([`state`]), a render resumed.
+    pub sum: Vec<DVec3>,
+    /// Number of samples of each pixel (the finite ones: those in `sum`).
     pub count: Vec<u32>,
+    /// Number of samples rendered of each pixel, the non-finite ones included: its samples
+    /// from the first sample number of the render on ([`state`]).
+    pub done: Vec<u32>,
     /// Per pixel: running mean and sum of squared deviations of the samples' luminance
     /// (Welford's algorithm).
     pub luminance: Vec<Welford>,
@@ -212,8 +218,9 @@ impl Film {
         Film {
             width,
             height,
-            sum: repeat_n(Vec3::ZERO, n).collect(),
+            sum: repeat_n(DVec3::ZERO, n).collect(),
             count: repeat_n(0, n).collect(),
+            done: repeat_n(0, n).collect(),
             luminance: repeat_n(Welford::default(), n).collect(),
             channels: repeat_n(Welford3::default(), if channels { n } else { 0 }).collect(),
         }
@@ -251,7 +258,7 @@ impl Film {
         self.sum
             .iter()
             .zip(&self.count)
-            .map(|(&s, &c)| if c == 0 { Vec3::ZERO } else { s / c as f32 })
+            .map(|(&s, &c)| mean_of(s, c))
             .collect()
     }
 
@@ -260,6 +267,16 @@ impl Film {
         let px = self.pixels();
         let sum = px.iter().fold(glam::DVec3::ZERO, |a, p| a + p.as_dvec3());
         (sum / px.len().max(1) as f64).as_vec3()
+    }
+}
+
+/// A pixel's mean, sum / n (black for no sample), rounded once to f32.
+#[inline]
+pub fn mean_of(sum: DVec3, n: u32) -> Vec3 {
+    if n == 0 {
+        Vec3::ZERO
+    } else {
+        (sum / n as f64).as_vec3()
     }
 }
 

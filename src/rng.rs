@@ -3,7 +3,11 @@
 //! Every pixel sample gets its own generator, keyed by `(seed, pixel, sample)` through a hash, so
 //! the random numbers a sample sees do not depend on which thread renders it or in which order:
 //! the output is identical for any thread count. The generator itself is PCG32 (O'Neill 2014,
-//! XSH-RR output), whose 64-bit state is seeded from a SplitMix64 hash of the key.
+//! XSH-RR output), whose 64-bit state is seeded from a SplitMix64 hash of the key. A path's
+//! film position and hero wavelength come from [`owen`] instead: points stratified over the
+//! pixel's samples whatever their number.
+
+pub mod owen;
 
 /// SplitMix64 finaliser: a bijective 64-bit mix (Steele et al. 2014).
 #[inline(always)]

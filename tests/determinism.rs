@@ -202,7 +202,7 @@ fn check_cancelled_render(scene: &specula::scene::Scene, backend: Backend, after
     assert!(!none.complete);
     assert_eq!(none.samples_done, 0);
     assert!(none.film.count.iter().all(|&n| n == 0));
-    assert!(none.film.sum.iter().all(|&s| s == glam::Vec3::ZERO));
+    assert!(none.film.sum.iter().all(|&s| s == glam::DVec3::ZERO));
 
     let part = render_cancelled(scene, backend, after);
     assert!(!part.complete);
@@ -222,10 +222,10 @@ fn check_cancelled_render(scene: &specula::scene::Scene, backend: Backend, after
         let (sum, want) = (part.film.sum[p], full.film.sum[p]);
         match n {
             16 => assert_eq!(
-                sum.to_array().map(f32::to_bits),
-                want.to_array().map(f32::to_bits)
+                sum.to_array().map(f64::to_bits),
+                want.to_array().map(f64::to_bits)
             ),
-            0 => assert_eq!(sum, glam::Vec3::ZERO),
+            0 => assert_eq!(sum, glam::DVec3::ZERO),
             // The first pass only: on the white background or the grey sphere, never black.
             _ => assert!(sum.min_element() > 0.0, "pixel {p}: {sum}"),
         }
@@ -246,8 +246,8 @@ fn variance_statistics_only_when_asked(backend: Backend) {
     let with = common::render_scene(&scene, backend);
     assert!(without.film.variance_image().is_none());
     assert!(without.film.channels.is_empty());
-    let bits = |v: &[glam::Vec3]| -> Vec<[u32; 3]> {
-        v.iter().map(|p| p.to_array().map(f32::to_bits)).collect()
+    let bits = |v: &[glam::DVec3]| -> Vec<[u64; 3]> {
+        v.iter().map(|p| p.to_array().map(f64::to_bits)).collect()
     };
     assert_eq!(bits(&with.film.sum), bits(&without.film.sum));
     assert_eq!(with.film.count, without.film.count);

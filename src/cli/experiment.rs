@@ -755,7 +755,7 @@ pub fn disappearance(
         .sum
         .iter()
         .enumerate()
-        .filter(|(i, s)| **s == Vec3::ZERO && mask_out.film.count[*i] > 0)
+        .filter(|(i, s)| **s == glam::DVec3::ZERO && mask_out.film.count[*i] > 0)
         .map(|(i, _)| i)
         .collect();
     if mask.is_empty() {

@@ -11,6 +11,7 @@
 mod bench;
 mod chart;
 mod experiment;
+mod parts;
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
@@ -37,8 +38,12 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Render a scene file (or the built-in default scene) to a PNG or EXR image.
+    /// Render a scene file (or the built-in default scene) to a PNG or EXR image, or a part of
+    /// a render to its render state (--part).
     Render(RenderArgs),
+    /// Merge the render states of a render's parts into its image (and variance, statistics,
+    /// state): the same image as one render of all the samples.
+    Merge(parts::MergeArgs),
     /// Print the specula version, the Embree version in use and the available backends.
     Info,
     /// List the media and interfaces of an MPML file (specula's built-in library when absent):
@@ -117,6 +122,24 @@ struct RenderArgs {
     /// Write the render statistics as JSON to this file.
     #[arg(long, value_name = "FILE.json")]
     stats: Option<PathBuf>,
+    /// Render part K of N (0 ≤ K < N): every pixel's sample numbers ⌊K·S/N⌋..⌊(K+1)·S/N⌋ of the
+    /// S spp, written as a render state to -o (an .exr; {K} and {N} in its name are replaced)
+    /// for `specula merge`. `auto`: K from SLURM_ARRAY_TASK_ID, N from SLURM_ARRAY_TASK_COUNT;
+    /// `auto/N`: K from JOB_COMPLETION_INDEX (a Kubernetes Indexed Job) or SLURM_ARRAY_TASK_ID.
+    #[arg(long, value_name = "K/N", value_parser = parts::parse_part)]
+    part: Option<parts::PartSpec>,
+    /// Continue the render of this state (same scene and options): a part to its whole slice,
+    /// a whole render to --spp samples, rendering only the sample numbers it lacks.
+    #[arg(long, value_name = "STATE.exr")]
+    resume: Option<PathBuf>,
+    /// Also write the render state (resumable with --resume, and written on an interrupt or at
+    /// the --time budget; by default then beside the image as NAME.state.exr).
+    #[arg(long, value_name = "STATE.exr")]
+    state: Option<PathBuf>,
+    /// Time budget, such as 90s, 10m or 1h30m: stop at the first tile after it and write the
+    /// image so far and the render state (exit status 3).
+    #[arg(long, value_name = "DURATION", value_parser = parts::parse_duration)]
+    time: Option<std::time::Duration>,
     /// No progress bar and no summary line.
     #[arg(short, long)]
     quiet: bool,
@@ -147,6 +170,9 @@ fn parse_on_off(s: &str) -> std::result::Result<bool, String> {
         _ => Err(format!("expected on or off, found '{s}'")),
     }
 }
+
+/// Exit status of a render stopped by its `--time` budget (its state written).
+const EXIT_OUT_OF_TIME: i32 = 3;
 
 /// Exit status of an interrupted run (128 + SIGINT's number, whichever signal it was: the
 /// handler is not told which).
@@ -195,6 +221,7 @@ pub fn main() {
     install_signal_handler();
     let result = match cli.command {
         Command::Render(args) => render(args),
+        Command::Merge(args) => parts::merge(args),
         Command::Info => info(),
         Command::Media { file } => media(file.as_deref()),
         Command::Bench(args) => bench(&args),
@@ -327,9 +354,64 @@ fn render(args: RenderArgs) -> Result<()> {
         if let Some(v) = args.exposure {
             s.exposure = v;
         }
-        s.variance_image = args.variance.is_some();
+        // A state keeps the channels' statistics, for the variance image of the merged parts.
+        s.variance_image = args.variance.is_some() || args.part.is_some() || args.state.is_some();
+    }
+    // What is rendered: a part's slice, or a whole render, perhaps resumed from a state.
+    let part = args.part.map(parts::PartSpec::resolve).transpose()?;
+    let resumed = match &args.resume {
+        Some(path) => {
+            if part.is_some() {
+                bail!("--resume continues the part its state holds: give no --part with it");
+            }
+            Some((path.clone(), specula::film::state::read_state(path)?))
+        }
+        None => None,
+    };
+    let mut part_of = part.unwrap_or((0, 1));
+    if let Some((path, state)) = &resumed {
+        let info = &state.info;
+        part_of = info.part;
+        let s = &mut scene.settings;
+        if info.part.1 > 1 {
+            if args.spp.is_some_and(|v| v != info.spp) {
+                bail!(
+                    "{}: part {}/{} of a {} spp render resumes to its own slice: merge the parts (specula merge … --state whole.exr) and resume that to more samples",
+                    path.display(),
+                    info.part.0,
+                    info.part.1,
+                    info.spp
+                );
+            }
+            s.spp = info.spp;
+        } else if args.spp.is_none() {
+            s.spp = info.spp;
+        } else if s.spp < info.spp {
+            bail!(
+                "{}: the state holds {} spp already; --spp {} would take samples away",
+                path.display(),
+                info.spp,
+                s.spp
+            );
+        }
+        s.variance_image = state.film.keeps_channels();
+        if args.variance.is_some() && !s.variance_image {
+            bail!(
+                "{}: a state without per-channel statistics cannot give --variance",
+                path.display()
+            );
+        }
     }
     scene.validate_settings()?;
+    let is_part = part_of.1 > 1;
+    if (is_part || args.state.is_some()) && scene.settings.spp > specula::film::state::MAX_STATE_SPP
+    {
+        bail!(
+            "--spp {}: a render state holds at most {} samples a pixel",
+            scene.settings.spp,
+            specula::film::state::MAX_STATE_SPP
+        );
+    }
     for w in &scene.warnings {
         if !args.quiet {
             eprintln!("specula: warning: {w}");
@@ -340,20 +422,70 @@ fn render(args: RenderArgs) -> Result<()> {
         .clone()
         .or_else(|| scene.output.clone())
         .unwrap_or_else(|| PathBuf::from("specula.png"));
+    let output = parts::part_path(&output, part_of.0, part_of.1);
     film::Format::from_path(&output)?;
     if let Some(v) = &args.variance {
         if film::Format::from_path(v)? != film::Format::Exr {
             bail!("{}: the variance image must be an .exr file", v.display());
         }
     }
-    let outputs: Vec<&Path> = std::iter::once(output.as_path())
+    // A part's output is its state; a whole render's state is --state, or where an early stop
+    // leaves it.
+    let state_path = if is_part {
+        if film::Format::from_path(&output)? != film::Format::Exr {
+            bail!(
+                "{}: a part is written as its render state: -o must name an .exr file",
+                output.display()
+            );
+        }
+        if args.state.is_some() || args.variance.is_some() {
+            bail!("a part writes only its render state (to -o): give no --state or --variance");
+        }
+        output.clone()
+    } else {
+        match &args.state {
+            Some(p) => {
+                if film::Format::from_path(p)? != film::Format::Exr {
+                    bail!("{}: --state must name an .exr file", p.display());
+                }
+                p.clone()
+            }
+            None => parts::implied_state_path(&output),
+        }
+    };
+    let mut outputs: Vec<&Path> = std::iter::once(output.as_path())
         .chain(args.variance.as_deref())
         .chain(args.stats.as_deref())
         .collect();
-    film::output::check_outputs(&outputs, &scene.inputs)?;
+    if !is_part {
+        outputs.push(&state_path);
+    }
+    // The state resumed is an input; only the new state may replace it (it is read already).
+    let mut inputs = scene.inputs.clone();
+    let resume_input = args.resume.clone().filter(|r| {
+        specula::film::output::check_outputs(&[state_path.as_path()], std::slice::from_ref(r))
+            .is_ok()
+    });
+    inputs.extend(resume_input);
+    film::output::check_outputs(&outputs, &inputs)?;
+    let scene_hash = specula::film::state::content_hash(&scene.inputs)?;
     let load_time = t_load.elapsed();
 
     let backend = args.accel.or(scene.accel).unwrap_or_default();
+    let agreement = specula::film::state::agreement(&scene.settings, backend.name());
+    let samples = specula::film::state::slice(part_of.0, part_of.1, scene.settings.spp);
+    let mut previous_seconds = 0.0;
+    let resume_film = match resumed {
+        Some((path, state)) => {
+            let mut at_state_spp = scene.settings.clone();
+            at_state_spp.spp = state.info.spp;
+            let want = specula::film::state::agreement(&at_state_spp, backend.name());
+            parts::check_resume(&path, &state, &scene_hash, &want)?;
+            previous_seconds = state.info.render_seconds;
+            Some(state.film)
+        }
+        None => None,
+    };
     let t_build = Instant::now();
     let shapes = scene.shapes();
     let accel = Accel::build(backend, &shapes)?;
@@ -368,10 +500,13 @@ fn render(args: RenderArgs) -> Result<()> {
     let threads = pool.current_num_threads();
 
     let settings = scene.settings.clone();
-    let pixels = settings.width as u64 * settings.height as u64 * settings.spp as u64;
+    let already: u64 = resume_film
+        .as_ref()
+        .map_or(0, |f| f.done.iter().map(|&d| d as u64).sum());
+    let pixels = settings.width as u64 * settings.height as u64 * samples.len() as u64;
     let show = !args.quiet && std::io::stderr().is_terminal();
     let bar = if show {
-        indicatif::ProgressBar::new(pixels)
+        indicatif::ProgressBar::new(pixels.saturating_sub(already))
     } else {
         indicatif::ProgressBar::hidden()
     };
@@ -389,26 +524,18 @@ fn render(args: RenderArgs) -> Result<()> {
         progress: &progress,
         trace_out_of_view: false,
     };
+    let job = integrator::RenderJob {
+        samples: samples.clone(),
+        resume: resume_film,
+        deadline: parts::deadline(Instant::now(), args.time),
+    };
     ON_FIRST_SIGNAL.store(STOP_RENDER, Ordering::SeqCst);
-    let out = pool.install(
-        || specula::with_traverse!(&accel, a => integrator::render(&scene, a, &settings, &control)),
-    );
+    let out = pool.install(|| {
+        specula::with_traverse!(&accel, a => integrator::render_job(&scene, a, &settings, &control, job))
+    });
     ON_FIRST_SIGNAL.store(FINISH_WRITING, Ordering::SeqCst);
     bar.finish_and_clear();
 
-    let mut pixels_out = out.film.pixels();
-    let mut variance_out = match args.variance {
-        Some(_) => Some(
-            out.film
-                .variance_image()
-                .context("the render kept no per-channel statistics")?,
-        ),
-        None => None,
-    };
-    let non_finite = film::zero_non_finite(&mut pixels_out)
-        + variance_out
-            .as_mut()
-            .map_or(0, |v| film::zero_non_finite(v));
     let secs = out.render_time.as_secs_f64();
     let mean = out.film.mean();
     let mean_variance = out.film.mean_variance();
@@ -437,7 +564,7 @@ fn render(args: RenderArgs) -> Result<()> {
         efficiency: specula::stats::efficiency(mean_variance, secs),
         mean_luminance: specula::spectrum::luminance(mean) as f64,
         non_finite_samples: out.rays.non_finite,
-        non_finite_values: non_finite,
+        non_finite_values: 0,
         complete: out.complete,
     };
     let partial = (!out.complete).then(|| {
@@ -448,34 +575,78 @@ fn render(args: RenderArgs) -> Result<()> {
             100.0 * out.samples_done as f64 / out.samples_total.max(1) as f64
         )
     });
-    film::write_image_with(
-        &output,
-        settings.width,
-        settings.height,
-        &pixels_out,
-        PngOptions {
-            exposure: settings.exposure,
-        },
-        &film::Metadata {
+    let write_state = is_part || args.state.is_some() || !out.complete;
+    let info = parts::state_info(
+        &scene_hash,
+        &agreement,
+        &settings,
+        part_of,
+        samples.clone(),
+        out.complete,
+        previous_seconds + secs,
+    );
+    let (state, film_out) = if write_state {
+        let state = specula::film::state::RenderState {
+            info,
+            film: out.film,
+        };
+        (Some(state), None)
+    } else {
+        (None, Some(out.film))
+    };
+    let film_out = match (&state, &film_out) {
+        (Some(s), _) => &s.film,
+        (None, Some(f)) => f,
+        (None, None) => unreachable!("the film is in one of the two"),
+    };
+    let mut non_finite = 0;
+    if !is_part {
+        let mut pixels_out = film_out.pixels();
+        let mut variance_out = match args.variance {
+            Some(_) => Some(
+                film_out
+                    .variance_image()
+                    .context("the render kept no per-channel statistics")?,
+            ),
+            None => None,
+        };
+        non_finite = film::zero_non_finite(&mut pixels_out)
+            + variance_out
+                .as_mut()
+                .map_or(0, |v| film::zero_non_finite(v));
+        let meta = film::Metadata {
             partial: partial.clone(),
             spp: settings.spp,
             seed: settings.seed,
-        },
-    )?;
-    if let (Some(path), Some(variance)) = (&args.variance, &variance_out) {
+        };
         film::write_image_with(
-            path,
+            &output,
             settings.width,
             settings.height,
-            variance,
-            PngOptions::default(),
-            &film::Metadata {
-                partial: partial.clone(),
-                spp: settings.spp,
-                seed: settings.seed,
+            &pixels_out,
+            PngOptions {
+                exposure: settings.exposure,
             },
+            &meta,
         )?;
+        if let (Some(path), Some(variance)) = (&args.variance, &variance_out) {
+            film::write_image_with(
+                path,
+                settings.width,
+                settings.height,
+                variance,
+                PngOptions::default(),
+                &meta,
+            )?;
+        }
     }
+    if let Some(state) = &state {
+        specula::film::state::write_state(&state_path, state)?;
+    }
+    let stats = RenderStats {
+        non_finite_values: non_finite,
+        ..stats
+    };
     if let Some(path) = &args.stats {
         stats.write_json(path)?;
     }
@@ -486,12 +657,40 @@ fn render(args: RenderArgs) -> Result<()> {
                 output.display()
             );
         }
-        eprintln!("specula: {}", stats.summary());
+        let slice = if is_part {
+            format!(
+                "part {}/{} (samples {}..{}) of ",
+                part_of.0, part_of.1, samples.start, samples.end
+            )
+        } else {
+            String::new()
+        };
+        eprintln!("specula: {slice}{}", stats.summary());
     }
     if let Some(done) = partial {
+        let scene_arg = args
+            .scene
+            .as_ref()
+            .map_or(String::new(), |p| format!("{} ", p.display()));
+        let resume = format!(
+            "resume with specula render {scene_arg}--resume {} (and the same options)",
+            state_path.display()
+        );
+        if out.timed_out && !INTERRUPTED.load(Ordering::SeqCst) {
+            eprintln!(
+                "specula: the --time budget ran out: {} holds {done}; {resume}",
+                state_path.display()
+            );
+            std::process::exit(EXIT_OUT_OF_TIME);
+        }
+        let image = if is_part {
+            String::new()
+        } else {
+            format!("{} holds a partial image, ", output.display())
+        };
         eprintln!(
-            "specula: the render was interrupted: {} holds a partial image ({done} rendered)",
-            output.display()
+            "specula: the render was interrupted: {image}{} its state ({done} rendered); {resume}",
+            state_path.display()
         );
         std::process::exit(EXIT_INTERRUPTED);
     }

@@ -22,10 +22,11 @@ pub mod path;
 use crate::accel::{Hit, Ray, Traverse};
 use crate::camera::FilmMask;
 use crate::film::{Film, ShiftedSums, Welford, Welford3};
+use crate::rng::owen::{self, PixelSeeds};
 use crate::rng::Rng;
 use crate::scene::{Mode, RenderSettings, Scene};
 use crate::spectrum::{LaneSample, LaneTable};
-use glam::{Vec3, Vec4};
+use glam::{DVec3, Vec3, Vec4};
 
 use crossbeam_deque::{Injector, Steal};
 use path::{Escape, MediaTable, MediumSample, PathMedia, PathTracer, Paths, Segment, WaveOut};
@@ -86,11 +87,43 @@ pub struct RenderOutput {
     /// tile. Between two thread counts, its ratio is how much more each tile cost (shared
     /// caches, memory, the host's clock).
     pub tile_time: Duration,
-    /// False when the render was interrupted: some pixels have fewer samples than asked.
+    /// False when the render was interrupted or ran out of time: some pixels have fewer
+    /// samples than asked.
     pub complete: bool,
-    /// Pixel samples rendered, and asked for.
+    /// The render stopped at its [`RenderJob::deadline`].
+    pub timed_out: bool,
+    /// Pixel samples of the job's sample numbers in the film (those of a resumed film
+    /// included), and asked for.
     pub samples_done: u64,
     pub samples_total: u64,
+    /// Pixel samples this render traced (without a resumed film's).
+    pub samples_rendered: u64,
+}
+
+/// What [`render_job`] renders: sample numbers `samples` of every pixel — all of a render's
+/// (`0..spp`), or a slice of them (a part of a render cut across machines) — into a new film
+/// or onto `resume`'s, whose pixels already hold `done` of them (from `samples.start` on,
+/// the same number for the pixels of a tile). A sample's random numbers depend on its
+/// number alone, so that the parts of a render merged, or a render resumed to more samples,
+/// are the same samples as one straight render.
+#[derive(Debug, Clone)]
+pub struct RenderJob {
+    pub samples: std::ops::Range<u32>,
+    pub resume: Option<Film>,
+    /// Stop at the first tile boundary after this instant (a time budget); the film then
+    /// holds whole tile passes, like an interrupted one.
+    pub deadline: Option<Instant>,
+}
+
+impl RenderJob {
+    /// Every sample of `settings`, into a new film.
+    pub fn whole(settings: &RenderSettings) -> Self {
+        RenderJob {
+            samples: 0..settings.spp,
+            resume: None,
+            deadline: None,
+        }
+    }
 }
 
 /// Controls of a running render: a cancel flag checked before every tile and every bounce
@@ -130,8 +163,8 @@ pub const PASS_SPP: u32 = 8;
 pub const RGB_LANE_WAVELENGTHS: [f32; 4] = [700.0, 550.0, 425.0, 550.0];
 
 struct TileResult {
-    /// Per pixel: the pass's sum of the samples' (R, G, B, 0).
-    sum: Vec<Vec4>,
+    /// Per pixel: the pass's sum of the samples' (R, G, B), in f64 like the film's.
+    sum: Vec<DVec3>,
     /// Per pixel: the pass's samples as (R, G, B, luminance).
     stats: Vec<ShiftedSums<Vec4>>,
     rays: RayCounts,
@@ -145,13 +178,16 @@ struct TileFilm<'f> {
     /// The tile's top-left pixel.
     x0: u32,
     y0: u32,
-    sum: Vec<&'f mut [Vec3]>,
+    sum: Vec<&'f mut [DVec3]>,
     count: Vec<&'f mut [u32]>,
+    done: Vec<&'f mut [u32]>,
     luminance: Vec<&'f mut [Welford]>,
     channels: Vec<&'f mut [Welford3]>,
     rays: RayCounts,
     /// Pixel samples rendered (non-finite ones included).
     samples: u64,
+    /// The next sample number of the tile's pixels.
+    next: u32,
 }
 
 impl<'f> TileFilm<'f> {
@@ -168,10 +204,12 @@ impl<'f> TileFilm<'f> {
                 y0: ((t / tiles_x) * tile) as u32,
                 sum: Vec::with_capacity(tile),
                 count: Vec::with_capacity(tile),
+                done: Vec::with_capacity(tile),
                 luminance: Vec::with_capacity(tile),
                 channels: Vec::with_capacity(channel_rows),
                 rays: RayCounts::default(),
                 samples: 0,
+                next: 0,
             })
             .collect();
         // Row y's pixels x0..x0 + TILE go to tile (y / TILE, x0 / TILE).
@@ -185,6 +223,7 @@ impl<'f> TileFilm<'f> {
         }
         rows(&mut film.sum, w, |t, r| tiles[t].sum.push(r));
         rows(&mut film.count, w, |t, r| tiles[t].count.push(r));
+        rows(&mut film.done, w, |t, r| tiles[t].done.push(r));
         rows(&mut film.luminance, w, |t, r| tiles[t].luminance.push(r));
         rows(&mut film.channels, w, |t, r| tiles[t].channels.push(r));
         tiles
@@ -199,7 +238,8 @@ impl<'f> TileFilm<'f> {
         for (j, row) in self.sum.iter_mut().enumerate() {
             for (i, sum) in row.iter_mut().enumerate() {
                 let k = j * w + i;
-                *sum += pass.sum[k].truncate();
+                *sum += pass.sum[k];
+                self.done[j][i] += spp;
                 self.luminance[j][i].merge(&pass.stats[k].stats_luminance());
                 if with_channels {
                     self.channels[j][i].merge(&pass.stats[k].stats_channels());
@@ -228,14 +268,16 @@ struct CameraLanes {
     /// [`Rng::pixel_key`] of the path's pixel, and its sample number.
     key: Lanes<u64>,
     sample: Lanes<u64>,
-    /// The film stratum: its corner (pixel plus offset) and size.
+    /// The path's pixel's corner.
     x: Lanes<f32>,
     y: Lanes<f32>,
-    size: Lanes<f32>,
-    /// Spectral mode: the key of the pixel's order of the hero wavelength's strata, or (an spp
-    /// that is not a power of two) the path's stratum itself.
-    strata_key: Lanes<u32>,
-    stratum: Lanes<u32>,
+    /// The pixel's [`PixelSeeds`]: the film position's, and in spectral mode the hero
+    /// wavelength's.
+    film_shuffle: Lanes<u32>,
+    film_x: Lanes<u32>,
+    film_y: Lanes<u32>,
+    hero_shuffle: Lanes<u32>,
+    hero_seed: Lanes<u32>,
     /// Spectral mode: the path's hero sample, in `[0, 1)` ([`LaneSample::new`] makes its
     /// wavelengths).
     hero: Lanes<f32>,
@@ -250,11 +292,13 @@ struct CameraLanes {
 
 /// The camera paths of a batch, lane-parallel, as a [`pulp::WithSimd`] operation (dispatched
 /// to AVX-512, AVX2 or the baseline's SSE2, like the environment's block lookups): per path its
-/// generator ([`Rng::for_keyed_sample`]), the film jitter it draws first, the camera ray
-/// through the jittered position ([`RayGen::direction`]), and in spectral mode its hero
-/// wavelength's stratum (the pixel's [`Permutation`](crate::rng::Permutation) of the strata,
-/// branch-free where the spp is a power of two) and hero sample — integer hashing and float
-/// arithmetic in the same order as one path alone, so the same bits.
+/// generator ([`Rng::for_keyed_sample`]), its position in the pixel (the pixel's Owen-scrambled
+/// Sobol' point of its sample number, [`owen::film_point`]), the camera ray through it
+/// ([`RayGen::direction`]), and in spectral mode its hero sample ([`owen::hero_point`]) —
+/// integer hashing and float arithmetic in the same order as one path alone, so the same bits.
+/// A sample's numbers depend on its number, never on the render's spp: every prefix of a
+/// pixel's samples is stratified, and a render resumed to more samples, or cut into slices of
+/// sample numbers, draws the same paths as one straight render.
 ///
 /// [`RayGen::direction`]: crate::camera::RayGen::direction
 struct CameraStart<'a> {
@@ -263,18 +307,8 @@ struct CameraStart<'a> {
     /// Chunks in use (the last may be partly: its other lanes are computed and ignored).
     chunks: usize,
     lanes: &'a mut CameraLanes,
-    /// Spectral mode: the wavelengths to draw.
-    spectral: Option<SpectralStart>,
-}
-
-/// How [`CameraStart`] draws a path's wavelengths: its hero sample is
-/// `(stratum + u) / spp`, the stratum from the pixel's order of the spp strata.
-#[derive(Debug, Clone, Copy)]
-struct SpectralStart {
-    /// spp − 1 where the spp is a power of two (the order is computed in the lanes, from
-    /// [`CameraLanes::strata_key`]); `None`: [`CameraLanes::stratum`] holds it.
-    pow2_mask: Option<u32>,
-    inv_spp: f32,
+    /// Spectral mode: draw the hero wavelengths.
+    spectral: bool,
 }
 
 impl pulp::WithSimd for CameraStart<'_> {
@@ -283,41 +317,30 @@ impl pulp::WithSimd for CameraStart<'_> {
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) {
         // One loop per case, each branch-free inside.
-        match self.spectral {
-            None => self.lanes::<false, false>(0, 0.0),
-            Some(SpectralStart {
-                pow2_mask: Some(mask),
-                inv_spp,
-            }) => self.lanes::<true, true>(mask, inv_spp),
-            Some(SpectralStart {
-                pow2_mask: None,
-                inv_spp,
-            }) => self.lanes::<true, false>(0, inv_spp),
+        if self.spectral {
+            self.lanes::<true>()
+        } else {
+            self.lanes::<false>()
         }
     }
 }
 
 impl CameraStart<'_> {
     #[inline(always)]
-    fn lanes<const SPECTRAL: bool, const POW2: bool>(self, mask: u32, inv_spp: f32) {
+    fn lanes<const SPECTRAL: bool>(self) {
         let l = self.lanes;
         for c in 0..self.chunks.min(CAMERA_CHUNKS) {
             for i in 0..CAMERA_CHUNK {
-                let mut rng = Rng::for_keyed_sample(self.seed, l.key[c][i], l.sample[c][i]);
-                let (jx, jy) = rng.uniform2();
-                let size = l.size[c][i];
-                // The jittered film position, until the second loop makes it a direction.
-                (l.dx[c][i], l.dy[c][i]) = (l.x[c][i] + jx * size, l.y[c][i] + jy * size);
+                let rng = Rng::for_keyed_sample(self.seed, l.key[c][i], l.sample[c][i]);
+                let s = l.sample[c][i] as u32;
+                let (jx, jy) =
+                    owen::film_point(s, l.film_shuffle[c][i], l.film_x[c][i], l.film_y[c][i]);
+                // The film position, until the second loop makes it a direction.
+                (l.dx[c][i], l.dy[c][i]) =
+                    (l.x[c][i] + owen::to_unit(jx), l.y[c][i] + owen::to_unit(jy));
                 if SPECTRAL {
-                    let stratum = if POW2 {
-                        let s = l.sample[c][i] as u32;
-                        crate::rng::permutation_pow2(s, l.strata_key[c][i], mask)
-                    } else {
-                        l.stratum[c][i]
-                    };
-                    // Hero wavelength stratified over the pixel's samples, in a per-pixel
-                    // random order of the strata (independent of the film stratum).
-                    l.hero[c][i] = (stratum as f32 + rng.uniform()) * inv_spp;
+                    let h = owen::hero_point(s, l.hero_shuffle[c][i], l.hero_seed[c][i]);
+                    l.hero[c][i] = owen::to_unit(h);
                 }
                 (l.state[c][i], l.inc[c][i]) = rng.into_parts();
             }
@@ -352,8 +375,7 @@ struct Scratch<'m> {
     batch: Batch<'m>,
     /// The tile pass's per-pixel sums, merged into its [`TileFilm`] after the pass.
     tile: TileResult,
-    /// The pass's sample positions within a pixel, and the tile's pixels (row-major).
-    strata: Vec<(f32, f32, f32)>,
+    /// The tile's pixels (row-major).
     pixels: Vec<(u32, u32)>,
 }
 
@@ -390,6 +412,16 @@ struct Batch<'m> {
     camera: Box<CameraLanes>,
 }
 
+/// Whether each [`TILE`]² tile of `film` has the same samples done in every pixel, as a render
+/// leaves it (tile passes are merged whole) and as [`render_job`] resumes it.
+pub fn tiles_rendered_whole(film: &Film) -> bool {
+    let (w, t) = (film.width as usize, TILE as usize);
+    film.done.iter().enumerate().all(|(p, &d)| {
+        let (x, y) = (p % w, p / w);
+        film.done[(y - y % t) * w + (x - x % t)] == d
+    })
+}
+
 /// Renders `scene` with backend `accel`.
 ///
 /// The image is rendered in passes of [`PASS_SPP`] samples; each pass renders all
@@ -409,6 +441,18 @@ pub fn render<T: Traverse>(
     accel: &T,
     settings: &RenderSettings,
     control: &RenderControl<'_>,
+) -> RenderOutput {
+    render_job(scene, accel, settings, control, RenderJob::whole(settings))
+}
+
+/// [`render`] of a [`RenderJob`]: a slice of the sample numbers, onto a resumed film, within a
+/// time budget. A resumed film must be `settings`' size.
+pub fn render_job<T: Traverse>(
+    scene: &Scene,
+    accel: &T,
+    settings: &RenderSettings,
+    control: &RenderControl<'_>,
+    job: RenderJob,
 ) -> RenderOutput {
     // One-time set-up outside the render clock, like the scene's loading (and only where
     // needed: building the spectra's table fits the Smits basis; the media's table evaluates
@@ -432,16 +476,25 @@ pub fn render<T: Traverse>(
     // well on its own (together they are the `setup_seconds` of `specula render --stats`).
     // Every tile writes its rows of the film, so that every pass merges its samples in
     // parallel, in place (no serial step between passes, no assembly at the end).
+    let RenderJob {
+        samples,
+        resume,
+        deadline,
+    } = job;
     let (in_view, mut film) = rayon::join(
         || {
             (!control.trace_out_of_view)
                 .then(|| raygen.film_mask(w, h, &scene.shapes()))
                 .flatten()
         },
-        || Film::new(w, h, settings.variance_image),
+        || resume.unwrap_or_else(|| Film::new(w, h, settings.variance_image)),
     );
+    assert_eq!((film.width, film.height), (w, h), "resumed film size");
     let setup_time = start.elapsed();
     let mut tiles = TileFilm::split(&mut film);
+    for t in &mut tiles {
+        t.next = samples.start + t.done[0][0];
+    }
     let rgb_media: Vec<MediumSample> = scene
         .media
         .iter()
@@ -463,7 +516,6 @@ pub fn render<T: Traverse>(
         in_view,
         simd: pulp::Arch::new(),
         air_absorbs,
-        strata: ((settings.spp as f64).sqrt() as u32).max(1),
         offset_floor,
         rgb_media: &rgb_media,
         travelled: path::travelled_media(scene),
@@ -472,22 +524,32 @@ pub fn render<T: Traverse>(
     };
 
     let mut complete = true;
-    let mut s0 = 0;
+    let mut timed_out = false;
+    // Passes at the same sample numbers as a whole render's, whatever the slice.
+    let mut s0 = samples.start - samples.start % PASS_SPP;
     let mut tile_time = Duration::ZERO;
-    while s0 < settings.spp && complete {
-        let s1 = (s0 + PASS_SPP).min(settings.spp);
-        let pass = render_pass(&ctx, &mut tiles, s0..s1, control);
+    while s0 < samples.end && complete {
+        let s1 = (s0 + PASS_SPP).min(samples.end);
+        let pass = render_pass(
+            &ctx,
+            &mut tiles,
+            s0.max(samples.start)..s1,
+            control,
+            deadline,
+        );
         complete = pass.complete;
+        timed_out = pass.timed_out;
         tile_time += pass.tile_time;
         s0 = s1;
     }
     let mut rays = RayCounts::default();
-    let mut samples_done = 0u64;
+    let mut samples_rendered = 0u64;
     for t in &tiles {
         rays.add(&t.rays);
-        samples_done += t.samples;
+        samples_rendered += t.samples;
     }
     drop(tiles);
+    let samples_done = film.done.iter().map(|&d| d as u64).sum();
     RenderOutput {
         film,
         rays,
@@ -495,8 +557,10 @@ pub fn render<T: Traverse>(
         setup_time,
         tile_time,
         complete,
+        timed_out,
         samples_done,
-        samples_total: w as u64 * h as u64 * settings.spp as u64,
+        samples_total: w as u64 * h as u64 * samples.len() as u64,
+        samples_rendered,
     }
 }
 
@@ -515,6 +579,7 @@ fn render_pass<T: Traverse>(
     tiles: &mut [TileFilm<'_>],
     samples: std::ops::Range<u32>,
     control: &RenderControl<'_>,
+    deadline: Option<Instant>,
 ) -> Pass {
     let count = tiles.len();
     let queue = Injector::new();
@@ -527,7 +592,7 @@ fn render_pass<T: Traverse>(
         rest = tail;
     }
     let done = AtomicUsize::new(0);
-    let n = samples.end - samples.start;
+    let out_of_time = AtomicBool::new(false);
     let tile_nanos = AtomicU64::new(0);
     rayon::broadcast(|_| {
         let mut scratch = ctx.scratch();
@@ -539,11 +604,23 @@ fn render_pass<T: Traverse>(
                 Steal::Empty => break,
             };
             for tile in run {
-                if control.cancel.load(Ordering::Relaxed) {
+                if control.cancel.load(Ordering::Relaxed) || out_of_time.load(Ordering::Relaxed) {
                     break;
                 }
+                if deadline.is_some_and(|d| Instant::now() >= d) {
+                    out_of_time.store(true, Ordering::Relaxed);
+                    break;
+                }
+                // The pass's samples the tile has not yet got (none where a resumed film
+                // holds them).
+                let range = tile.next.max(samples.start)..samples.end;
+                if range.is_empty() {
+                    done.fetch_add(1, Ordering::Relaxed);
+                    continue;
+                }
+                let n = range.end - range.start;
                 let t = Instant::now();
-                if !ctx.render_tile(&mut scratch, tile.x0, tile.y0, samples.clone()) {
+                if !ctx.render_tile(&mut scratch, tile.x0, tile.y0, range.clone()) {
                     // Stopped between two waves: the pass's samples of this tile are not all
                     // traced, and none of them is counted; the rays traced are.
                     tile.rays.add(&RayCounts {
@@ -554,6 +631,7 @@ fn render_pass<T: Traverse>(
                     break;
                 }
                 tile.merge(&scratch.tile, n);
+                tile.next = range.end;
                 busy += t.elapsed();
                 (control.progress)((scratch.tile.sum.len() as u32 * n) as u64);
                 done.fetch_add(1, Ordering::Relaxed);
@@ -563,6 +641,7 @@ fn render_pass<T: Traverse>(
     });
     Pass {
         complete: done.into_inner() == count,
+        timed_out: out_of_time.into_inner(),
         tile_time: Duration::from_nanos(tile_nanos.into_inner()),
     }
 }
@@ -574,8 +653,10 @@ const RUN: usize = 8;
 
 /// What one pass did.
 struct Pass {
-    /// Every tile was rendered (no cancellation).
+    /// Every tile was rendered (no cancellation, time left).
     complete: bool,
+    /// The pass stopped at the deadline.
+    timed_out: bool,
     /// The threads' time on tiles, summed ([`RenderOutput::tile_time`]).
     tile_time: Duration,
 }
@@ -600,7 +681,6 @@ struct Context<'a, T: Traverse> {
     /// Whether air absorbs at some wavelength: then the camera rays out of view, too, take
     /// the general path (which drops an escape through an absorbing medium).
     air_absorbs: bool,
-    strata: u32,
     offset_floor: f32,
     rgb_media: &'a [MediumSample],
     /// Per medium: whether a path can travel in it ([`path::travelled_media`]).
@@ -612,18 +692,6 @@ struct Context<'a, T: Traverse> {
 }
 
 impl<T: Traverse> Context<'_, T> {
-    /// Where sample `s` lies within its pixel: jittered strata on the first strata² samples
-    /// (cell origin and size), the whole pixel after. The same for every pixel.
-    fn stratum(&self, s: u32) -> (f32, f32, f32) {
-        let n = self.strata;
-        if (s as u64) < n as u64 * n as u64 {
-            let size = 1.0 / n as f32;
-            ((s % n) as f32 * size, (s / n) as f32 * size, size)
-        } else {
-            (0.0, 0.0, 1.0)
-        }
-    }
-
     /// A thread's scratch buffers, sized for a full batch of a full pass.
     fn scratch(&self) -> Scratch<'_> {
         let m = BATCH_PIXELS * MAX_PASS_SPP;
@@ -656,7 +724,6 @@ impl<T: Traverse> Context<'_, T> {
                 stats: Vec::with_capacity(n),
                 rays: RayCounts::default(),
             },
-            strata: Vec::with_capacity(MAX_PASS_SPP),
             pixels: Vec::with_capacity(n),
         }
     }
@@ -679,20 +746,17 @@ impl<T: Traverse> Context<'_, T> {
         let Scratch {
             batch,
             tile,
-            strata,
             pixels,
         } = scratch;
         tile.sum.clear();
-        tile.sum.resize(n, Vec4::ZERO);
+        tile.sum.resize(n, DVec3::ZERO);
         tile.stats.clear();
         tile.stats.resize(n, ShiftedSums::default());
         tile.rays = RayCounts::default();
-        strata.clear();
-        strata.extend(samples.clone().map(|s| self.stratum(s)));
         pixels.clear();
         pixels.extend((y0..y0 + th).flat_map(|y| (x0..x0 + tw).map(move |x| (x, y))));
         for (c, chunk) in pixels.chunks(BATCH_PIXELS).enumerate() {
-            if !self.trace_batch(batch, chunk, samples.clone(), strata, &mut tile.rays) {
+            if !self.trace_batch(batch, chunk, samples.clone(), &mut tile.rays) {
                 return false;
             }
             self.add_samples(tile, c * BATCH_PIXELS, batch, spp);
@@ -731,7 +795,7 @@ impl<T: Traverse> Context<'_, T> {
                 let luminance = rgb.x * LUMINANCE.x + rgb.y * LUMINANCE.y + rgb.z * LUMINANCE.z;
                 let sample = rgb.with_w(luminance);
                 if sample.is_finite() {
-                    sum += rgb;
+                    sum += rgb.truncate().as_dvec3();
                     stats.add(sample);
                 } else {
                     non_finite += 1;
@@ -751,21 +815,20 @@ impl<T: Traverse> Context<'_, T> {
         batch: &mut Batch<'_>,
         pixels: &[(u32, u32)],
         samples: std::ops::Range<u32>,
-        strata: &[(f32, f32, f32)],
         counts: &mut RayCounts,
     ) -> bool {
         let in_view = self.batch_in_view(pixels);
         if !in_view && !self.air_absorbs {
             // Every camera ray escapes (and its path ends there): only the directions are
             // needed, looked up together.
-            self.start_paths(batch, pixels, samples, strata, Start::Escaping);
+            self.start_paths(batch, pixels, samples, Start::Escaping);
             let n = batch.escape_dirs.len() as u64;
             counts.camera += n;
             counts.camera_out_of_view += n;
             self.add_camera_escapes(batch);
             return true;
         }
-        self.start_paths(batch, pixels, samples, strata, Start::Tracing);
+        self.start_paths(batch, pixels, samples, Start::Tracing);
         counts.camera += batch.rays.len() as u64;
         let mut camera = true;
         while !batch.wave.is_empty() {
@@ -829,7 +892,6 @@ impl<T: Traverse> Context<'_, T> {
         batch: &mut Batch<'_>,
         pixels: &[(u32, u32)],
         samples: std::ops::Range<u32>,
-        strata: &[(f32, f32, f32)],
         start: Start,
     ) {
         let settings = self.settings;
@@ -841,56 +903,36 @@ impl<T: Traverse> Context<'_, T> {
         batch.radiance.clear();
         batch.active.clear();
         batch.samples.clear();
-        let inv_spp = 1.0 / settings.spp as f32;
         batch.escapes.clear();
         batch.escape_dirs.clear();
-        // Per path, in lanes: the pixel's key, the sample, the film stratum's corner and size.
+        // Per path, in lanes: the pixel's key and seeds, the sample, the pixel's corner.
         let lanes = &mut *batch.camera;
-        let pow2 = settings.spp.is_power_of_two();
         // Escaping paths need no wavelengths: their colour is the expectation over them
-        // ([`Context::add_camera_escapes`]). (The film jitter is drawn first either way.)
+        // ([`Context::add_camera_escapes`]).
         let wavelengths = spectral && start == Start::Tracing;
-        let (key, sample) = (
-            lanes.key.as_flattened_mut(),
-            lanes.sample.as_flattened_mut(),
-        );
-        let (lx, ly) = (lanes.x.as_flattened_mut(), lanes.y.as_flattened_mut());
-        let lsize = lanes.size.as_flattened_mut();
-        let (lstrata_key, lstratum) = (
-            lanes.strata_key.as_flattened_mut(),
-            lanes.stratum.as_flattened_mut(),
-        );
-        let n = samples.len().min(strata.len());
+        let n = samples.len();
         let mut k = 0;
         for &(x, y) in pixels {
             let pixel = y as u64 * w as u64 + x as u64;
-            // Spectral mode: a per-pixel random order of the hero wavelength's strata.
-            let strata_key =
-                spectral.then(|| crate::rng::mix64(pixel ^ settings.seed.rotate_left(32)) as u32);
-            let order = strata_key
-                .filter(|_| !pow2)
-                .map(|key| crate::rng::Permutation::new(settings.spp, key));
+            let seeds = PixelSeeds::new(settings.seed, pixel);
             // The pixel's paths are lanes k..k + n.
             let paths = k..k + n;
-            key[paths.clone()].fill(Rng::pixel_key(pixel));
-            for ((((s, &(ox, oy, size)), sample), (lx, ly)), lsize) in samples
+            let flat = |l: &mut Lanes<u32>, v: u32| l.as_flattened_mut()[paths.clone()].fill(v);
+            flat(&mut lanes.film_shuffle, seeds.film_shuffle);
+            flat(&mut lanes.film_x, seeds.film_x);
+            flat(&mut lanes.film_y, seeds.film_y);
+            if wavelengths {
+                flat(&mut lanes.hero_shuffle, seeds.hero_shuffle);
+                flat(&mut lanes.hero_seed, seeds.hero);
+            }
+            lanes.key.as_flattened_mut()[paths.clone()].fill(Rng::pixel_key(pixel));
+            lanes.x.as_flattened_mut()[paths.clone()].fill(x as f32);
+            lanes.y.as_flattened_mut()[paths.clone()].fill(y as f32);
+            for (s, sample) in samples
                 .clone()
-                .zip(strata)
-                .zip(&mut sample[paths.clone()])
-                .zip(lx[paths.clone()].iter_mut().zip(&mut ly[paths.clone()]))
-                .zip(&mut lsize[paths.clone()])
+                .zip(&mut lanes.sample.as_flattened_mut()[paths.clone()])
             {
                 *sample = s as u64;
-                (*lx, *ly) = (x as f32 + ox, y as f32 + oy);
-                *lsize = size;
-            }
-            if let Some(key) = strata_key {
-                lstrata_key[paths.clone()].fill(key);
-            }
-            if let Some(order) = &order {
-                for (s, stratum) in samples.clone().zip(&mut lstratum[paths.clone()]) {
-                    *stratum = order.get(s);
-                }
             }
             k += n;
         }
@@ -900,10 +942,7 @@ impl<T: Traverse> Context<'_, T> {
             seed: settings.seed,
             chunks: k.div_ceil(CAMERA_CHUNK),
             lanes,
-            spectral: wavelengths.then_some(SpectralStart {
-                pow2_mask: pow2.then_some(settings.spp - 1),
-                inv_spp,
-            }),
+            spectral: wavelengths,
         });
         // Out of the lanes: path j is lane j of the flattened lanes, the first k of them.
         let (hero, dx) = (

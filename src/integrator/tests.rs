@@ -2,50 +2,49 @@ use super::*;
 
 /// The camera paths of a batch start the same bits whichever vector instructions compute
 /// them — the baseline's, AVX2 and AVX-512 where this CPU has them — as one path alone:
-/// [`Rng::for_keyed_sample`], its two jitter numbers, then [`RayGen::ray`]; in spectral
-/// mode then the stratum (the pixel's [`Permutation`] of the spp strata, for an spp that
-/// is a power of two and for one that is not) and the wavelengths.
+/// [`Rng::for_keyed_sample`], the pixel's film point ([`owen::film_point`]), then
+/// [`RayGen::ray`]; in spectral mode then the hero sample ([`owen::hero_point`]).
 ///
 /// [`RayGen::ray`]: crate::camera::RayGen::ray
-/// [`Permutation`]: crate::rng::Permutation
 #[test]
 fn camera_lanes_are_the_same_on_every_instruction_set() {
     let raygen = crate::camera::oblique_test_camera().rays(640, 480);
     let seed = 0x5eed;
     let mut draw = Rng::new(1, 2);
-    // (paths, spectral spp): RGB, then spectral with 16 and 12 spp.
-    for (n, spp) in [(BATCH_PIXELS * MAX_PASS_SPP, None), (37, None), (1, None)]
-        .into_iter()
-        .chain([
-            (256, Some(16u32)),
-            (37, Some(16)),
-            (200, Some(12)),
-            (5, Some(12)),
-        ])
-    {
+    for (n, spectral) in [
+        (BATCH_PIXELS * MAX_PASS_SPP, false),
+        (37, false),
+        (1, false),
+        (256, true),
+        (37, true),
+        (5, true),
+    ] {
         let mut lanes = Box::<CameraLanes>::default();
         let mut alone = Vec::new();
         for k in 0..n {
             let (c, i) = (k / CAMERA_CHUNK, k % CAMERA_CHUNK);
-            let key = Rng::pixel_key(draw.next_u32() as u64);
-            let sample = (draw.next_u32() % spp.unwrap_or(64)) as u64;
-            let (x, y) = (draw.uniform() * 640.0, draw.uniform() * 480.0);
-            let size = 0.25 + draw.uniform();
-            let strata_key = draw.next_u32();
+            let pixel = draw.next_u32() as u64;
+            let key = Rng::pixel_key(pixel);
+            let sample = (draw.next_u32() % 300) as u64;
+            let (x, y) = (
+                (draw.next_u32() % 640) as f32,
+                (draw.next_u32() % 480) as f32,
+            );
+            let seeds = PixelSeeds::new(seed, pixel);
             (lanes.key[c][i], lanes.sample[c][i]) = (key, sample);
-            (lanes.x[c][i], lanes.y[c][i], lanes.size[c][i]) = (x, y, size);
-            let mut rng = Rng::for_keyed_sample(seed, key, sample);
-            let (jx, jy) = rng.uniform2();
-            let dir = raygen.ray(x + jx * size, y + jy * size).dir;
-            let wavelengths = spp.map(|spp| {
-                let stratum = crate::rng::Permutation::new(spp, strata_key).get(sample as u32);
-                // Each case gets only what start_paths gives it.
-                if spp.is_power_of_two() {
-                    lanes.strata_key[c][i] = strata_key;
-                } else {
-                    lanes.stratum[c][i] = stratum;
-                }
-                LaneSample::new((stratum as f32 + rng.uniform()) * (1.0 / spp as f32))
+            (lanes.x[c][i], lanes.y[c][i]) = (x, y);
+            lanes.film_shuffle[c][i] = seeds.film_shuffle;
+            lanes.film_x[c][i] = seeds.film_x;
+            lanes.film_y[c][i] = seeds.film_y;
+            lanes.hero_shuffle[c][i] = seeds.hero_shuffle;
+            lanes.hero_seed[c][i] = seeds.hero;
+            let rng = Rng::for_keyed_sample(seed, key, sample);
+            let s = sample as u32;
+            let (jx, jy) = owen::film_point(s, seeds.film_shuffle, seeds.film_x, seeds.film_y);
+            let dir = raygen.ray(x + owen::to_unit(jx), y + owen::to_unit(jy)).dir;
+            let wavelengths = spectral.then(|| {
+                let h = owen::hero_point(s, seeds.hero_shuffle, seeds.hero);
+                LaneSample::new(owen::to_unit(h))
             });
             alone.push((
                 rng.into_parts(),
@@ -53,10 +52,7 @@ fn camera_lanes_are_the_same_on_every_instruction_set() {
                 wavelengths,
             ));
         }
-        let spectral = spp.map(|spp| SpectralStart {
-            pow2_mask: spp.is_power_of_two().then_some(spp - 1),
-            inv_spp: 1.0 / spp as f32,
-        });
+        let spp = spectral;
         let run = |f: &dyn Fn(CameraStart<'_>), lanes: &mut CameraLanes| {
             f(CameraStart {
                 raygen: &raygen,
@@ -69,7 +65,7 @@ fn camera_lanes_are_the_same_on_every_instruction_set() {
                 .map(|k| {
                     let (c, i) = (k / CAMERA_CHUNK, k % CAMERA_CHUNK);
                     let d = [lanes.dx[c][i], lanes.dy[c][i], lanes.dz[c][i]];
-                    let w = spp.map(|_| LaneSample::new(lanes.hero[c][i]));
+                    let w = spectral.then(|| LaneSample::new(lanes.hero[c][i]));
                     ((lanes.state[c][i], lanes.inc[c][i]), d.map(f32::to_bits), w)
                 })
                 .collect::<Vec<_>>()
@@ -79,7 +75,7 @@ fn camera_lanes_are_the_same_on_every_instruction_set() {
             run,
             alone,
             pulp::Arch::new(),
-            "{n} paths, spp {spp:?}"
+            "{n} paths, spectral {spp}"
         );
     }
 }
