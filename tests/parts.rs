@@ -124,8 +124,17 @@ fn merged_parts_equal_the_single_render(backend: Backend) {
                 mode.name()
             );
             assert!(rel <= 1e-6, "N={n} {mode:?}: {rel}");
+            // Relative to the pixel's variance, or where that is rounding noise (all samples
+            // alike, which Embree's packets may trace a bit apart) to the image's largest.
             let var = whole.variance_image().unwrap();
-            assert!(max_relative(&var, &want_var) <= 1e-4);
+            let top = want_var.iter().map(|v| v.max_element()).fold(0.0, f32::max);
+            for (v, w) in var.iter().zip(&want_var) {
+                let d = (*v - *w).abs().max_element();
+                assert!(
+                    d <= 1e-4 * w.max_element().max(1e-6 * top),
+                    "{v} against {w}"
+                );
+            }
         }
     }
 }

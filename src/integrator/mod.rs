@@ -273,11 +273,12 @@ struct CameraLanes {
     y: Lanes<f32>,
     /// The pixel's [`PixelSeeds`]: the film position's, and in spectral mode the hero
     /// wavelength's.
-    film_shuffle: Lanes<u32>,
     film_x: Lanes<u32>,
     film_y: Lanes<u32>,
-    hero_shuffle: Lanes<u32>,
     hero_seed: Lanes<u32>,
+    /// The sample numbers' Sobol' dimensions 1 and 2 ([`owen::sobol`]).
+    sobol_1: Lanes<u32>,
+    sobol_2: Lanes<u32>,
     /// Spectral mode: the path's hero sample, in `[0, 1)` ([`LaneSample::new`] makes its
     /// wavelengths).
     hero: Lanes<f32>,
@@ -309,6 +310,8 @@ struct CameraStart<'a> {
     lanes: &'a mut CameraLanes,
     /// Spectral mode: draw the hero wavelengths.
     spectral: bool,
+    /// [`owen::index_bits`] of the batch's sample numbers.
+    bits: u32,
 }
 
 impl pulp::WithSimd for CameraStart<'_> {
@@ -329,17 +332,37 @@ impl CameraStart<'_> {
     #[inline(always)]
     fn lanes<const SPECTRAL: bool>(self) {
         let l = self.lanes;
-        for c in 0..self.chunks.min(CAMERA_CHUNKS) {
+        let chunks = self.chunks.min(CAMERA_CHUNKS);
+        // The Sobol' numbers of dimensions 1 and 2 a bit of the sample numbers at a time, over
+        // all lanes (a loop of a run-time length inside the lanes' loop would keep it from
+        // being vectorised).
+        for c in 0..chunks {
+            l.sobol_1[c] = [0; CAMERA_CHUNK];
+            l.sobol_2[c] = [0; CAMERA_CHUNK];
+        }
+        for b in 0..self.bits as usize {
+            let (v1, v2) = (owen::SOBOL_1[b], owen::SOBOL_2[b]);
+            for c in 0..chunks {
+                for i in 0..CAMERA_CHUNK {
+                    let set = 0u32.wrapping_sub((l.sample[c][i] as u32 >> b) & 1);
+                    l.sobol_1[c][i] ^= v1 & set;
+                    if SPECTRAL {
+                        l.sobol_2[c][i] ^= v2 & set;
+                    }
+                }
+            }
+        }
+        for c in 0..chunks {
             for i in 0..CAMERA_CHUNK {
                 let rng = Rng::for_keyed_sample(self.seed, l.key[c][i], l.sample[c][i]);
                 let s = l.sample[c][i] as u32;
-                let (jx, jy) =
-                    owen::film_point(s, l.film_shuffle[c][i], l.film_x[c][i], l.film_y[c][i]);
+                let jx = owen::film_x(s, l.film_x[c][i]);
+                let jy = owen::scrambled(l.sobol_1[c][i], l.film_y[c][i]);
                 // The film position, until the second loop makes it a direction.
                 (l.dx[c][i], l.dy[c][i]) =
                     (l.x[c][i] + owen::to_unit(jx), l.y[c][i] + owen::to_unit(jy));
                 if SPECTRAL {
-                    let h = owen::hero_point(s, l.hero_shuffle[c][i], l.hero_seed[c][i]);
+                    let h = owen::scrambled(l.sobol_2[c][i], l.hero_seed[c][i]);
                     l.hero[c][i] = owen::to_unit(h);
                 }
                 (l.state[c][i], l.inc[c][i]) = rng.into_parts();
@@ -918,11 +941,9 @@ impl<T: Traverse> Context<'_, T> {
             // The pixel's paths are lanes k..k + n.
             let paths = k..k + n;
             let flat = |l: &mut Lanes<u32>, v: u32| l.as_flattened_mut()[paths.clone()].fill(v);
-            flat(&mut lanes.film_shuffle, seeds.film_shuffle);
             flat(&mut lanes.film_x, seeds.film_x);
             flat(&mut lanes.film_y, seeds.film_y);
             if wavelengths {
-                flat(&mut lanes.hero_shuffle, seeds.hero_shuffle);
                 flat(&mut lanes.hero_seed, seeds.hero);
             }
             lanes.key.as_flattened_mut()[paths.clone()].fill(Rng::pixel_key(pixel));
@@ -943,6 +964,7 @@ impl<T: Traverse> Context<'_, T> {
             chunks: k.div_ceil(CAMERA_CHUNK),
             lanes,
             spectral: wavelengths,
+            bits: owen::index_bits(samples.end),
         });
         // Out of the lanes: path j is lane j of the flattened lanes, the first k of them.
         let (hero, dx) = (

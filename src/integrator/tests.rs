@@ -33,19 +33,14 @@ fn camera_lanes_are_the_same_on_every_instruction_set() {
             let seeds = PixelSeeds::new(seed, pixel);
             (lanes.key[c][i], lanes.sample[c][i]) = (key, sample);
             (lanes.x[c][i], lanes.y[c][i]) = (x, y);
-            lanes.film_shuffle[c][i] = seeds.film_shuffle;
             lanes.film_x[c][i] = seeds.film_x;
             lanes.film_y[c][i] = seeds.film_y;
-            lanes.hero_shuffle[c][i] = seeds.hero_shuffle;
             lanes.hero_seed[c][i] = seeds.hero;
             let rng = Rng::for_keyed_sample(seed, key, sample);
             let s = sample as u32;
-            let (jx, jy) = owen::film_point(s, seeds.film_shuffle, seeds.film_x, seeds.film_y);
+            let (jx, jy, h) = owen::point(s, &seeds);
             let dir = raygen.ray(x + owen::to_unit(jx), y + owen::to_unit(jy)).dir;
-            let wavelengths = spectral.then(|| {
-                let h = owen::hero_point(s, seeds.hero_shuffle, seeds.hero);
-                LaneSample::new(owen::to_unit(h))
-            });
+            let wavelengths = spectral.then(|| LaneSample::new(owen::to_unit(h)));
             alone.push((
                 rng.into_parts(),
                 dir.to_array().map(f32::to_bits),
@@ -60,6 +55,7 @@ fn camera_lanes_are_the_same_on_every_instruction_set() {
                 chunks: n.div_ceil(CAMERA_CHUNK),
                 lanes,
                 spectral,
+                bits: 9,
             });
             (0..n)
                 .map(|k| {

@@ -32,39 +32,84 @@ pub fn nested_uniform_scramble(x: u32, seed: u32) -> u32 {
     laine_karras(x.reverse_bits(), seed).reverse_bits()
 }
 
-/// Direction numbers of the second Sobol' dimension (the Pascal matrix mod 2): v₀ = 2³¹,
-/// vₖ = vₖ₋₁ ⊕ (vₖ₋₁ ≫ 1).
-const SOBOL_1: [u32; 32] = {
-    let mut v = [0u32; 32];
-    v[0] = 1 << 31;
-    let mut k = 1;
-    while k < 32 {
-        v[k] = v[k - 1] ^ (v[k - 1] >> 1);
+/// Direction numbers of Sobol' dimension `d` (1: the Pascal matrix mod 2, from x + 1; 2: from
+/// x² + x + 1 with m₁ = 1, m₂ = 3), each bit-reversed (what the scramble takes): vₖ = mₖ/2ᵏ with
+/// mₖ = 2mₖ₋₁ ⊕ mₖ₋₁ (d = 1) and mₖ = 2mₖ₋₁ ⊕ 4mₖ₋₂ ⊕ mₖ₋₂ (d = 2), in 32 bits.
+const fn sobol_reversed(d: u32) -> [u32; 32] {
+    let mut m = [0u64; 33];
+    m[1] = 1;
+    m[2] = 3;
+    let mut k = 2;
+    while k <= 32 {
+        if d == 1 {
+            m[k] = (2 * m[k - 1]) ^ m[k - 1];
+        } else if k >= 3 {
+            m[k] = (2 * m[k - 1]) ^ (4 * m[k - 2]) ^ m[k - 2];
+        }
         k += 1;
     }
+    let mut v = [0u32; 32];
+    let mut b = 0;
+    while b < 32 {
+        // Index bit b has direction number m_{b+1} / 2^(b+1): its bits from the top.
+        v[b] = ((m[b + 1] << (31 - b)) as u32).reverse_bits();
+        b += 1;
+    }
     v
-};
+}
 
-/// The second Sobol' dimension of index `i`: the XOR of the direction numbers of `i`'s set
-/// bits (branch-free, for lanes).
-#[inline(always)]
-fn sobol_1(i: u32) -> u32 {
+/// [`sobol_reversed`] of the film's second dimension and the hero wavelength's.
+pub const SOBOL_1: [u32; 32] = sobol_reversed(1);
+pub const SOBOL_2: [u32; 32] = sobol_reversed(2);
+
+/// The bits the points need for the indices below `end`: the bit length of `end − 1`.
+#[inline]
+pub fn index_bits(end: u32) -> u32 {
+    32 - end.saturating_sub(1).leading_zeros()
+}
+
+/// Sobol' dimension 1 or 2 (`directions`: [`SOBOL_1`], [`SOBOL_2`]) of index `i`, bit-reversed:
+/// the XOR of the direction numbers of `i`'s set bits. The render computes it a bit at a time
+/// for all its lanes together; this is the same for one index.
+#[inline]
+pub fn sobol(i: u32, directions: &[u32; 32]) -> u32 {
     let mut x = 0;
-    for (b, v) in SOBOL_1.iter().enumerate() {
+    for (b, v) in directions.iter().enumerate() {
         x ^= v & 0u32.wrapping_sub((i >> b) & 1);
     }
     x
 }
 
-/// The seeds of one pixel's points: an index shuffle and a scramble per dimension, the film
-/// position's two dimensions and the hero wavelength's one shuffled apart (Burley's padding),
-/// so that they are independent of each other.
+/// The x of a film point: the Owen-scrambled van der Corput point of `i` (dimension 0).
+/// nested_uniform_scramble(reverse(i)) = reverse(LK(i)): the point's reversal cancels the
+/// scramble's first one.
+#[inline(always)]
+pub fn film_x(i: u32, seed: u32) -> u32 {
+    laine_karras(i, seed).reverse_bits()
+}
+
+/// A scrambled point of dimension 1 or 2 from its [`sobol`] value (bit-reversed): the y of a
+/// film point, or the hero wavelength's sample.
+#[inline(always)]
+pub fn scrambled(sobol_reversed: u32, seed: u32) -> u32 {
+    laine_karras(sobol_reversed, seed).reverse_bits()
+}
+
+/// Point `i` of a pixel: the film position within the pixel and the hero wavelength's sample,
+/// the Owen-scrambled 3D Sobol' point of `i` (the render computes the same in lanes).
+pub fn point(i: u32, seeds: &PixelSeeds) -> (u32, u32, u32) {
+    (
+        film_x(i, seeds.film_x),
+        scrambled(sobol(i, &SOBOL_1), seeds.film_y),
+        scrambled(sobol(i, &SOBOL_2), seeds.hero),
+    )
+}
+
+/// The seeds of one pixel's points: a scramble per dimension.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct PixelSeeds {
-    pub film_shuffle: u32,
     pub film_x: u32,
     pub film_y: u32,
-    pub hero_shuffle: u32,
     pub hero: u32,
 }
 
@@ -74,34 +119,12 @@ impl PixelSeeds {
     pub fn new(seed: u64, pixel: u64) -> Self {
         let a = super::mix64(pixel ^ seed.rotate_left(17) ^ 0x0e4e_5eed_0000_0000);
         let b = super::mix64(a ^ 0x5851_f42d_4c95_7f2d);
-        let c = super::mix64(b);
         PixelSeeds {
-            film_shuffle: a as u32,
-            film_x: (a >> 32) as u32,
-            film_y: b as u32,
-            hero_shuffle: (b >> 32) as u32,
-            hero: c as u32,
+            film_x: a as u32,
+            film_y: (a >> 32) as u32,
+            hero: b as u32,
         }
     }
-}
-
-/// Point `i` of the pixel's film positions within the pixel: the Owen-scrambled 2D Sobol'
-/// point (van der Corput, second dimension) of the shuffled index.
-#[inline(always)]
-pub fn film_point(i: u32, film_shuffle: u32, film_x: u32, film_y: u32) -> (u32, u32) {
-    let j = nested_uniform_scramble(i, film_shuffle);
-    // nested_uniform_scramble(reverse(j)) = reverse(LK(j)): the van der Corput point's
-    // reversal cancels the scramble's first one.
-    let x = laine_karras(j, film_x).reverse_bits();
-    let y = nested_uniform_scramble(sobol_1(j), film_y);
-    (x, y)
-}
-
-/// Point `i` of the pixel's hero wavelength samples: the Owen-scrambled van der Corput point
-/// of the index shuffled on its own.
-#[inline(always)]
-pub fn hero_point(i: u32, hero_shuffle: u32, hero: u32) -> u32 {
-    laine_karras(nested_uniform_scramble(i, hero_shuffle), hero).reverse_bits()
 }
 
 /// A fraction as a float in `[0, 1)`: its 24 leading bits (1.0 is never returned).
@@ -122,13 +145,11 @@ mod tests {
             let s = PixelSeeds::new(7, pixel);
             for k in 0..=8u32 {
                 let n = 1u32 << k;
-                let pts: Vec<(u32, u32)> = (0..n)
-                    .map(|i| film_point(i, s.film_shuffle, s.film_x, s.film_y))
-                    .collect();
+                let pts: Vec<(u32, u32, u32)> = (0..n).map(|i| point(i, &s)).collect();
                 for bx in 0..=k {
                     let by = k - bx;
                     let mut seen = vec![false; n as usize];
-                    for &(x, y) in &pts {
+                    for &(x, y, _) in &pts {
                         let cx = if bx == 0 { 0 } else { x >> (32 - bx) };
                         let cy = if by == 0 { 0 } else { y >> (32 - by) };
                         let cell = ((cx << by) | cy) as usize;
@@ -137,14 +158,22 @@ mod tests {
                     }
                 }
                 let mut strata = vec![false; n as usize];
-                for i in 0..n {
-                    let h = hero_point(i, s.hero_shuffle, s.hero);
+                for &(_, _, h) in &pts {
                     let cell = if k == 0 { 0 } else { (h >> (32 - k)) as usize };
                     assert!(!strata[cell], "pixel {pixel}, hero, 2^{k}");
                     strata[cell] = true;
                 }
             }
         }
+    }
+
+    /// The direction numbers are those of Sobol' dimensions 1 and 2 (their first ones).
+    #[test]
+    fn direction_numbers() {
+        let top = |v: u32| v.reverse_bits() >> 28;
+        // m = 1, 3, 5, 15 and 1, 3, 3, 9 over 2, 4, 8, 16: the top 4 bits.
+        assert_eq!([0, 1, 2, 3].map(|b| top(SOBOL_1[b])), [8, 12, 10, 15]);
+        assert_eq!([0, 1, 2, 3].map(|b| top(SOBOL_2[b])), [8, 12, 6, 9]);
     }
 
     /// The scramble is a bijection (here on 16-bit values with the rest fixed).
