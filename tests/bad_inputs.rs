@@ -33,7 +33,10 @@ struct Manifest {
 struct Case {
     /// The folder under `tests/bad_inputs/`.
     name: String,
-    /// Arguments after `render` (the manifest's `defaults` when absent); `--accel` is added.
+    /// The command: `render` (the default; `--accel` is added to its arguments) or `merge`.
+    #[serde(default = "render")]
+    command: String,
+    /// Arguments after the command (the manifest's `defaults` when absent).
     args: Option<Vec<String>>,
     /// Substrings the one error line must contain.
     expect: Vec<String>,
@@ -50,6 +53,10 @@ struct Case {
 
 fn exit_one() -> i32 {
     1
+}
+
+fn render() -> String {
+    "render".into()
 }
 
 fn suite_dir() -> PathBuf {
@@ -108,9 +115,11 @@ fn run_case(case: &Case, defaults: &[String], backend: &str) -> Vec<String> {
     }
     let before = snapshot(&dir);
 
-    let mut args = vec!["render".to_string()];
+    let mut args = vec![case.command.clone()];
     args.extend(case.args.clone().unwrap_or_else(|| defaults.to_vec()));
-    args.extend(["--accel".to_string(), backend.to_string()]);
+    if case.command == "render" {
+        args.extend(["--accel".to_string(), backend.to_string()]);
+    }
     let mut command = match case.ulimit_v_kib {
         None => Command::new(env!("CARGO_BIN_EXE_specula")),
         Some(kib) => {
@@ -213,8 +222,48 @@ fn embree_cases_fail_cleanly_on_the_embree_backend() {
     run_all("embree", true);
 }
 
+/// Renders parts 0 and 1 of 2 of a tiny render of the built-in scene into `dir` as
+/// `part-0.exr` and `part-1.exr` (render states are binary and tied to the version).
+fn render_two_parts(dir: &Path) {
+    for k in 0..2 {
+        let o = Command::new(env!("CARGO_BIN_EXE_specula"))
+            .args(["render", "-q", "--size", "8x8", "--spp", "2", "--accel", "bvh"])
+            .args(["--part", &format!("{k}/2"), "-o", &format!("part-{k}.exr")])
+            .current_dir(dir)
+            .output()
+            .expect("run specula");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+}
+
 /// Writes the input `what` of a case into `dir`: files too large to commit, or binary.
 fn generate(what: &str, dir: &Path) {
+    match what {
+        // Part 1's state cut in the middle of its pixels.
+        "states_truncated" => {
+            render_two_parts(dir);
+            let path = dir.join("part-1.exr");
+            let bytes = std::fs::read(&path).unwrap();
+            std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
+            return;
+        }
+        // Part 1's state as if written by another version (the same length of header).
+        "states_other_version" => {
+            render_two_parts(dir);
+            let path = dir.join("part-1.exr");
+            let mut bytes = std::fs::read(&path).unwrap();
+            let from = format!("version={}", env!("CARGO_PKG_VERSION"));
+            let to = format!("version={}", "9".repeat(env!("CARGO_PKG_VERSION").len()));
+            let at = bytes
+                .windows(from.len())
+                .position(|w| w == from.as_bytes())
+                .expect("the version field");
+            bytes[at..at + to.len()].copy_from_slice(to.as_bytes());
+            std::fs::write(&path, bytes).unwrap();
+            return;
+        }
+        _ => {}
+    }
     let (name, bytes) = match what {
         // A header claiming 16384² texels of ZIP (16 rows a block) with its offset table and
         // no data: 8 KiB.
@@ -223,6 +272,7 @@ fn generate(what: &str, dir: &Path) {
         "exr_header_16k_raw" => ("sky.exr", exr(16384, 16384, 0, None)),
         "exr_texels_3e38" => ("sky.exr", exr(4, 2, 0, Some([3e38; 3]))),
         "exr_ones" => ("sky.exr", exr(4, 2, 0, Some([1.0; 3]))),
+        "exr_image" => ("image.exr", exr(4, 2, 0, Some([1.0; 3]))),
         // Entities within roxmltree's limits (10 deep, 255 references from one): `b`, 255
         // references to 255 characters, referred to 65000 times: 196 KB that expand to 4 GB.
         "mpml_entity_bomb" => {
@@ -412,9 +462,10 @@ fn largest_spp_renders() {
     }
 }
 
-/// Finite samples whose sum overflows (a diffuse albedo of 10²⁸ under a sky of 10¹⁰: samples of
-/// 10³⁸, four to a pixel): the image is written with those pixels' values as 0, and the
-/// summary line, a warning and the `--stats` JSON say how many — no `inf` reaches the file.
+/// Finite samples whose squares overflow (a diffuse albedo of 10²⁸ under a sky of 10¹⁰: samples
+/// of 10³⁸, four to a pixel): the image holds their mean (the film sums in f64), the variance
+/// image's values that f32 cannot hold are written as 0, and the summary line, a warning and
+/// the `--stats` JSON say how many — no `inf` reaches a file.
 #[test]
 fn overflowing_pixels_are_written_as_zero_and_counted() {
     let dir = common::temp_dir("overflow");
@@ -474,6 +525,6 @@ fn overflowing_pixels_are_written_as_zero_and_counted() {
         );
     }
     let (_, _, px) = specula::film::read_exr(&dir.join("out.exr")).unwrap();
-    // The sky is seen around the sphere.
-    assert!(px.contains(&glam::Vec3::ZERO) && px.iter().any(|p| p.x > 1e9));
+    // The sky is seen around the sphere, and the sphere.
+    assert!(px.iter().any(|p| p.x == 1e10) && px.iter().any(|p| p.x > 1e37));
 }
