@@ -227,7 +227,9 @@ fn embree_cases_fail_cleanly_on_the_embree_backend() {
 fn render_two_parts(dir: &Path) {
     for k in 0..2 {
         let o = Command::new(env!("CARGO_BIN_EXE_specula"))
-            .args(["render", "-q", "--size", "8x8", "--spp", "2", "--accel", "bvh"])
+            .args([
+                "render", "-q", "--size", "8x8", "--spp", "2", "--accel", "bvh",
+            ])
             .args(["--part", &format!("{k}/2"), "-o", &format!("part-{k}.exr")])
             .current_dir(dir)
             .output()

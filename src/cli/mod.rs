@@ -1,11 +1,13 @@
-//! The `specula` command line: its arguments, the `render`, `info` and `media` commands, and the
-//! lab of `bench` and `experiment` (kept out of the library).
+//! The `specula` command line: its arguments, the `render`, `merge`, `info` and `media`
+//! commands, and the lab of `bench` and `experiment` (kept out of the library).
 //!
 //! Exit codes: 0 success; 1 an error in the input, the output or the render (one line on
-//! stderr, no output file written); 2 a malformed command line; 130 interrupted by a signal —
+//! stderr, no output file written); 2 a malformed command line; 3 a render stopped by its
+//! `--time` budget (the image so far and the render state written); 130 interrupted by a signal —
 //! SIGINT (Ctrl-C), SIGTERM (`timeout`, batch schedulers) or SIGHUP, all handled alike. During a
 //! render the first signal stops it within a bounce wave and the partial image is written and
-//! said to be partial; a second signal, or a first one outside a render, aborts at once:
+//! said to be partial, with the render state to resume it from; a second signal, or a first one
+//! outside a render, aborts at once:
 //! nothing more is written and every temporary file in flight is removed.
 
 mod bench;
@@ -80,7 +82,8 @@ enum ExperimentCommand {
 struct RenderArgs {
     /// Scene file (TOML); the built-in default scene when absent.
     scene: Option<PathBuf>,
-    /// Output image (.png or .exr). Default: the scene's `film.output`, else `specula.png`.
+    /// Output image (.png or .exr), or with --part the render state (.exr). Default: the scene's
+    /// `film.output`, else `specula.png`.
     #[arg(short, long)]
     output: Option<PathBuf>,
     /// Samples per pixel.

@@ -18,7 +18,7 @@
 //! that wrote it), `scene` (a hash of the content of every input file, [`content_hash`]),
 //! `settings` (the render settings that must agree between parts, [`agreement`]), `size`,
 //! `spp` (the whole render's samples per pixel S), `part` (`K/N`), `samples` (`a..b`: the slice
-//! ⌊K·S/N⌋..⌊(K+1)·S/N⌋, [`slice`]), `seed`, `exposure`, `complete` and `render_seconds`.
+//! ⌊K·S/N⌋..⌊(K+1)·S/N⌋, [`slice()`]), `seed`, `exposure`, `complete` and `render_seconds`.
 
 use super::{Film, Welford, Welford3};
 use crate::error::{Error, Result};
@@ -266,7 +266,10 @@ pub fn write_state(path: &Path, state: &RenderState) -> Result<()> {
         .filter(|(_, d)| d.len() == n)
         .map(|(name, d)| AnyChannel::new(*name, FlatSamples::F32(d)))
         .collect();
+    // Uncompressed: a state's noisy low halves hardly compress, and a part's time, and a
+    // merge's, would go to compressing them.
     let encoding = Encoding {
+        compression: Compression::Uncompressed,
         line_order: LineOrder::Increasing,
         ..Encoding::FAST_LOSSLESS
     };
@@ -342,6 +345,8 @@ pub fn read_state_info(path: &Path) -> Result<StateInfo> {
 /// channel there, counts whole and within the slice, sums finite. (That its tiles were
 /// rendered whole, as a render resumes them, is
 /// [`crate::integrator::tiles_rendered_whole`]'s to check.)
+// The pixel number indexes a dozen channels and the film's buffers alike.
+#[allow(clippy::needless_range_loop)]
 pub fn read_state(path: &Path) -> Result<RenderState> {
     use exr::prelude::{read, ReadChannels, ReadLayers};
     let info = read_state_info(path)?;
@@ -611,7 +616,7 @@ mod tests {
 
     #[test]
     fn split_keeps_48_bits() {
-        for x in [0.0, 1.0, 1.0 / 3.0, 12345.678_901_234, 1e-20, 3e30] {
+        for x in [0.0, 1.0, 1.0 / 3.0, 12_345.678_901_234, 1e-20, 3e30] {
             let (hi, lo) = split(x);
             let err = (join(hi, lo) - x).abs();
             assert!(err <= x.abs() * 2f64.powi(-47), "{x}: {err}");

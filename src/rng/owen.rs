@@ -58,7 +58,8 @@ const fn sobol_reversed(d: u32) -> [u32; 32] {
     v
 }
 
-/// [`sobol_reversed`] of the film's second dimension and the hero wavelength's.
+/// The direction numbers (bit-reversed) of the film's second dimension and the hero
+/// wavelength's: Sobol' dimensions 1 and 2.
 pub const SOBOL_1: [u32; 32] = sobol_reversed(1);
 pub const SOBOL_2: [u32; 32] = sobol_reversed(2);
 
