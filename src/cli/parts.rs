@@ -244,25 +244,39 @@ pub fn merge(args: MergeArgs) -> Result<()> {
         infos.push((p.clone(), state::read_state_info(p)?));
     }
     let (order, info) = state::check_parts(&infos)?;
-    let mut whole: Option<Film> = None;
-    for &i in &order {
-        let path = &args.parts[i];
-        let part = state::read_state(path)?;
-        if part.info != infos[i].1 {
-            bail!("{}: the file changed while it was merged", path.display());
+    // One film, each part added to it as it is read: a merge holds one part's channels at a
+    // time.
+    // Another thread reads the next part meanwhile.
+    let mut whole = Film::new(info.width, info.height, true);
+    std::thread::scope(|scope| -> Result<()> {
+        let (send, parts) = std::sync::mpsc::sync_channel(1);
+        let paths = &args.parts;
+        let order = &order;
+        scope.spawn(move || {
+            for &i in order {
+                let read = state::read_state_data(&paths[i]);
+                let failed = read.is_err();
+                if send.send((i, read)).is_err() || failed {
+                    break;
+                }
+            }
+        });
+        for (i, read) in parts {
+            let path = &args.parts[i];
+            let part = read?;
+            if part.info != infos[i].1 {
+                bail!("{}: the file changed while it was merged", path.display());
+            }
+            state::add_state(path, &part, &mut whole)?;
+            if args.variance.is_some() && !whole.keeps_channels() {
+                bail!(
+                    "{}: a state without per-channel statistics: --variance needs parts rendered with them",
+                    path.display()
+                );
+            }
         }
-        if args.variance.is_some() && !part.film.keeps_channels() {
-            bail!(
-                "{}: a state without per-channel statistics: --variance needs parts rendered with them",
-                path.display()
-            );
-        }
-        match &mut whole {
-            None => whole = Some(part.film),
-            Some(w) => state::add_film(w, &part.film),
-        }
-    }
-    let whole = whole.context("no render state to merge")?;
+        Ok(())
+    })?;
     let mut pixels = whole.pixels();
     let mut non_finite = film::zero_non_finite(&mut pixels);
     let exposure = args.exposure.unwrap_or(info.exposure);

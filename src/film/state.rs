@@ -345,13 +345,52 @@ pub fn read_state_info(path: &Path) -> Result<StateInfo> {
 /// channel there, counts whole and within the slice, sums finite. (That its tiles were
 /// rendered whole, as a render resumes them, is
 /// [`crate::integrator::tiles_rendered_whole`]'s to check.)
-// The pixel number indexes a dozen channels and the film's buffers alike.
-#[allow(clippy::needless_range_loop)]
 pub fn read_state(path: &Path) -> Result<RenderState> {
-    use exr::prelude::{read, ReadChannels, ReadLayers};
+    let (info, data) = read_channels(path)?;
+    let mut film = Film::new(info.width, info.height, data.len() == CHANNELS.len());
+    put_pixels(path, &info, &data, &mut film, false)?;
+    Ok(RenderState { info, film })
+}
+
+/// A state as read from its file, before its pixels are checked: its fields and channels.
+#[derive(Debug)]
+pub struct StateData {
+    pub info: StateInfo,
+    channels: Vec<Vec<f32>>,
+}
+
+/// Reads the state `path` for [`add_state`] (one thread can read the next part while another
+/// adds the last).
+pub fn read_state_data(path: &Path) -> Result<StateData> {
+    let (info, channels) = read_channels(path)?;
+    Ok(StateData { info, channels })
+}
+
+/// Adds the state `path`, read as `state` ([`read_state_data`]) and checked as [`read_state`]
+/// does, to `into`, a film of its size ([`add_film`]): a merge's way, with no film made per
+/// part.
+pub fn add_state(path: &Path, state: &StateData, into: &mut Film) -> Result<()> {
+    let (info, data) = (&state.info, &state.channels);
+    if (into.width, into.height) != (info.width, info.height) {
+        return Err(Error::invalid(format!(
+            "{}: a {}x{} state, not {}x{}",
+            path.display(),
+            info.width,
+            info.height,
+            into.width,
+            into.height
+        )));
+    }
+    put_pixels(path, info, data, into, true)
+}
+
+/// The fields and the channels of the state `path`, in the order of [`CHANNELS`] (the optional
+/// ones only when all are there).
+fn read_channels(path: &Path) -> Result<(StateInfo, Vec<Vec<f32>>)> {
+    use exr::prelude::{read, FlatSamples, ReadChannels, ReadLayers};
     let info = read_state_info(path)?;
     let n = info.width as usize * info.height as usize;
-    crate::memory::check(n as u64 * (4 * CHANNELS.len() as u64 + 96)).map_err(|why| {
+    crate::memory::check(n as u64 * 4 * CHANNELS.len() as u64).map_err(|why| {
         Error::invalid(format!(
             "{}: a {}x{} state would need {why}",
             path.display(),
@@ -359,12 +398,6 @@ pub fn read_state(path: &Path) -> Result<RenderState> {
             info.height
         ))
     })?;
-    let damaged = |what: String| {
-        Error::invalid(format!(
-            "{}: a damaged render state: {what}",
-            path.display()
-        ))
-    };
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
@@ -377,36 +410,72 @@ pub fn read_state(path: &Path) -> Result<RenderState> {
             exr::error::Error::Io(io) if io.kind() != std::io::ErrorKind::UnexpectedEof => {
                 Error::io(path, io)
             }
-            other => damaged(format!("truncated or corrupt OpenEXR data ({other})")),
+            other => damaged(path, format!("truncated or corrupt OpenEXR data ({other})")),
         })?;
-    let list = &image.layer_data.channel_data.list;
-    let channel = |name: &str| -> Option<Vec<f32>> {
-        list.iter()
-            .find(|c| c.name.eq(name))
-            .map(|c| c.sample_data.values_as_f32().collect())
-    };
+    let mut list: Vec<(String, Vec<f32>)> = image
+        .layer_data
+        .channel_data
+        .list
+        .into_iter()
+        .map(|c| {
+            let values = match c.sample_data {
+                FlatSamples::F32(v) => v,
+                other => other.values_as_f32().collect(),
+            };
+            (c.name.to_string(), values)
+        })
+        .collect();
     let mut data = Vec::with_capacity(CHANNELS.len());
     for (i, name) in CHANNELS.iter().enumerate() {
-        match channel(name) {
-            Some(d) if d.len() == n => data.push(d),
-            Some(_) => return Err(damaged(format!("channel {name} has the wrong size"))),
-            None if i < REQUIRED => return Err(damaged(format!("no channel {name}"))),
+        match list.iter().position(|(c, _)| c == name) {
+            Some(k) if list[k].1.len() == n => data.push(std::mem::take(&mut list[k].1)),
+            Some(_) => return Err(damaged(path, format!("channel {name} has the wrong size"))),
+            None if i < REQUIRED => return Err(damaged(path, format!("no channel {name}"))),
             None => break,
         }
     }
-    drop(image);
-    let channels = data.len() == CHANNELS.len();
-    let mut film = Film::new(info.width, info.height, channels);
+    data.truncate(if data.len() == CHANNELS.len() {
+        CHANNELS.len()
+    } else {
+        REQUIRED
+    });
+    Ok((info, data))
+}
+
+/// The error of a state whose content is wrong.
+fn damaged(path: &Path, what: String) -> Error {
+    Error::invalid(format!(
+        "{}: a damaged render state: {what}",
+        path.display()
+    ))
+}
+
+/// Each pixel of the channels `data` checked and set in `film` (or, with `add`, added to its
+/// own: sums, counts, and the statistics merged by Chan et al.'s parallel update).
+// The pixel number indexes a dozen channels and the film's buffers alike.
+#[allow(clippy::needless_range_loop)]
+fn put_pixels(
+    path: &Path,
+    info: &StateInfo,
+    data: &[Vec<f32>],
+    film: &mut Film,
+    add: bool,
+) -> Result<()> {
+    let channels = data.len() == CHANNELS.len() && film.keeps_channels();
+    if !channels {
+        film.channels.clear();
+    }
     let slice_len = info.samples.len() as f32;
     let count = |x: f32, what: &str| -> Result<u32> {
         if x >= 0.0 && x <= slice_len && x.fract() == 0.0 {
             Ok(x as u32)
         } else {
-            Err(damaged(format!("a {what} count of {x}")))
+            Err(damaged(path, format!("a {what} count of {x}")))
         }
     };
+    let luminance = LUMINANCE.as_dvec3();
     let mut complete = true;
-    for p in 0..n {
+    for p in 0..film.sum.len() {
         let sum = DVec3::new(
             join(data[0][p], data[3][p]),
             join(data[1][p], data[4][p]),
@@ -415,37 +484,59 @@ pub fn read_state(path: &Path) -> Result<RenderState> {
         let (c, d) = (count(data[6][p], "sample")?, count(data[7][p], "done")?);
         let m2 = data[8][p] as f64;
         if !sum.is_finite() || !m2.is_finite() || c > d {
-            return Err(damaged(format!("pixel {p} is not finite or not counted")));
+            return Err(damaged(
+                path,
+                format!("pixel {p} is not finite or not counted"),
+            ));
         }
-        film.sum[p] = sum;
-        film.count[p] = c;
-        film.done[p] = d;
+        complete &= d as usize == info.samples.len();
         let mean = if c == 0 { DVec3::ZERO } else { sum / c as f64 };
-        film.luminance[p] = Welford {
+        let lum = Welford {
             n: c,
-            mean: mean.dot(LUMINANCE.as_dvec3()),
+            mean: mean.dot(luminance),
             m2: m2.max(0.0),
         };
-        if channels {
+        let rgb = if channels {
             let m2 = DVec3::new(data[9][p] as f64, data[10][p] as f64, data[11][p] as f64);
             if !m2.is_finite() {
-                return Err(damaged(format!("pixel {p} is not finite")));
+                return Err(damaged(path, format!("pixel {p} is not finite")));
             }
-            film.channels[p] = Welford3 {
+            Some(Welford3 {
                 n: c,
                 mean,
                 m2: m2.max(DVec3::ZERO),
-            };
+            })
+        } else {
+            None
+        };
+        if add {
+            film.sum[p] += sum;
+            film.count[p] += c;
+            film.done[p] += d;
+            film.luminance[p].merge(&lum);
+            if let Some(rgb) = rgb {
+                film.channels[p].merge(&rgb);
+            }
+        } else {
+            film.sum[p] = sum;
+            film.count[p] = c;
+            film.done[p] = d;
+            film.luminance[p] = lum;
+            if let Some(rgb) = rgb {
+                film.channels[p] = rgb;
+            }
         }
-        complete &= d as usize == info.samples.len();
     }
     if complete != info.complete {
-        return Err(damaged(format!(
-            "its pixels' counts disagree with complete={}",
-            info.complete
-        )));
+        return Err(damaged(
+            path,
+            format!(
+                "its pixels' counts disagree with complete={}",
+                info.complete
+            ),
+        ));
     }
-    Ok(RenderState { info, film })
+    Ok(())
 }
 
 /// Checks that `parts` (each a state's path and fields) are the slices of one render — one
