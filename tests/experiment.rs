@@ -212,9 +212,12 @@ fn strategies_are_unbiased_and_converge_as_one_over_spp(backend: Backend) {
             rr.bias_se
         );
     }
-    let t5 = measure(&Strategy::new("no RR, split 5", 5, false), 4);
-    let t10 = measure(&Strategy::new("no RR, split 10", 10, false), 4);
-    let loss = |t: &experiment::Row| 1.0 - t.mean_luminance / rr.mean_luminance;
+    // Truncation at 16 spp against roulette at 16 spp: the loss (a few per cent) stands well
+    // clear of the roulette image's standard error there, whatever the samples drawn.
+    let rr16 = measure(&Strategy::new("RR", 0, true), 16);
+    let t5 = measure(&Strategy::new("no RR, split 5", 5, false), 16);
+    let t10 = measure(&Strategy::new("no RR, split 10", 10, false), 16);
+    let loss = |t: &experiment::Row| 1.0 - t.mean_luminance / rr16.mean_luminance;
     eprintln!(
         "elephant 32x32: truncation at 5 bounces loses {:.3} % of the image mean, at 10 bounces {:.3} %",
         100.0 * loss(&t5),
@@ -222,18 +225,17 @@ fn strategies_are_unbiased_and_converge_as_one_over_spp(backend: Backend) {
     );
     // Truncation only removes light: both are below roulette, 5 bounces more than 10.
     assert!(
-        rr.mean_luminance - t5.mean_luminance > 3.0 * rr.bias_se,
+        rr16.mean_luminance - t5.mean_luminance > 3.0 * rr16.bias_se,
         "truncation at 5 bounces should lose light: {} vs {} ± {}",
         t5.mean_luminance,
-        rr.mean_luminance,
-        rr.bias_se
+        rr16.mean_luminance,
+        rr16.bias_se
     );
     assert!(t10.mean_luminance >= t5.mean_luminance);
-    assert!(t10.mean_luminance <= rr.mean_luminance + 3.0 * rr.bias_se);
+    assert!(t10.mean_luminance <= rr16.mean_luminance + 3.0 * rr16.bias_se);
 
     // 1/spp: 4× the samples, a quarter of the variance (the per-pixel estimate; ±20 %, several
     // times its sampling error here).
-    let rr16 = measure(&Strategy::new("RR", 0, true), 16);
     let ratio = rr.variance / rr16.variance;
     assert!(
         (ratio / 4.0 - 1.0).abs() < 0.2,
