@@ -4,7 +4,8 @@
 #   scripts/slurm/submit.sh SCENE.toml OUTDIR N IMAGE [render options…]
 #
 # The array job of scripts/slurm/render-array.sh, then scripts/slurm/merge.sh with
-# --dependency=afterok on it; prints the two job ids. Extra sbatch options go in
+# --dependency=afterok on it (cancelled if a part fails: rerun that index, then submit
+# scripts/slurm/merge.sh); prints the two job ids. Extra sbatch options go in
 # SBATCH_OPTIONS (e.g. "--partition=long --time=2:00:00").
 set -euo pipefail
 if [ $# -lt 4 ]; then
@@ -20,6 +21,6 @@ array=$(sbatch --parsable ${SBATCH_OPTIONS:-} --array=0-$((parts - 1)) \
   --output="$outdir/part-%a.log" "$here/render-array.sh" "$scene" "$outdir" "$parts" "$@")
 array=${array%%;*}
 # shellcheck disable=SC2086
-merge=$(sbatch --parsable ${SBATCH_OPTIONS:-} --dependency=afterok:"$array" \
+merge=$(sbatch --parsable ${SBATCH_OPTIONS:-} --dependency=afterok:"$array" --kill-on-invalid-dep=yes \
   --output="$outdir/merge.log" "$here/merge.sh" "$outdir" "$parts" "$image")
 echo "array job $array, merge job ${merge%%;*}"
