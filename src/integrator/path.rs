@@ -21,7 +21,7 @@
 //! Every material is shaded by one step ([`PathTracer::shade`]): the material builds its BSDF
 //! for the path's lanes ([`Material::bsdf`](crate::scene::Material::bsdf)), the step lights
 //! it by the sun where it has a non-delta lobe, then follows it as the one termination policy
-//! says ([`termination`](super::termination): splitting on the first bounces, Russian roulette
+//! says ([`termination`]: splitting on the first bounces, Russian roulette
 //! after them, `max_depth`).
 
 use super::termination::{self, Termination};

@@ -230,7 +230,7 @@ pub struct SunSpec {
 
 /// `[[material]]`: a material defined in the scene file: a `type` (or an MTL-like `illum`)
 /// and its parameters. Checked as a whole when read (so an error names the table's line):
-/// see [`MaterialSpec::check`].
+/// see `MaterialSpec::check`.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(try_from = "MaterialFields")]
 pub struct MaterialSpec {

@@ -1182,7 +1182,7 @@ pub const MAX_SPLIT: u32 = 24;
 
 /// Bytes of film memory per pixel (sums, counts and variance accumulators), for the memory
 /// estimate of absurd image sizes.
-pub const FILM_BYTES_PER_PIXEL: usize = 104;
+pub const FILM_BYTES_PER_PIXEL: usize = 120;
 
 /// Bytes per pixel a render holds at its peak, to be checked against the memory there is
 /// ([`crate::memory::check`]): the film (its sums, counts and luminance statistics, and with
