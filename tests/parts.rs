@@ -375,3 +375,75 @@ fn the_program_renders_parts_merges_and_resumes() {
         stderr(&o)
     );
 }
+
+/// SIGTERM (what a scheduler sends at a job's time limit) leaves the partial image and its
+/// render state under their final names and no temporary file; resuming that state to the
+/// full sample count gives the straight render's image.
+#[test]
+fn a_terminated_render_resumes_to_the_straight_one() {
+    use std::process::Stdio;
+    let dir = common::temp_dir("parts-sigterm");
+    // 6000 spp on one thread: several seconds, so the signal arrives mid-render.
+    let base = [
+        "render", "-q", "--size", "64x48", "--accel", "bvh", "--spp", "6000",
+    ];
+    let mut child = Command::new(env!("CARGO_BIN_EXE_specula"))
+        .args(base)
+        .args(["--threads", "1", "-o", "cut.exr"])
+        .current_dir(&dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(2000));
+    let pid = nix::unistd::Pid::from_raw(child.id() as i32);
+    nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGTERM).unwrap();
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if std::time::Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("the render did not stop within 120 s of SIGTERM");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    assert_eq!(status.code(), Some(130));
+    assert!(dir.join("cut.exr").exists() && dir.join("cut.state.exr").exists());
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+    let resumed = specula(
+        &[
+            "render",
+            "-q",
+            "--size",
+            "64x48",
+            "--accel",
+            "bvh",
+            "--threads",
+            "2",
+            "--resume",
+            "cut.state.exr",
+            "--spp",
+            "6000",
+            "-o",
+            "resumed.exr",
+        ],
+        &dir,
+    );
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    let straight = [&base[..], &["--threads", "2", "-o", "straight.exr"]].concat();
+    let straight = specula(&straight, &dir);
+    assert!(straight.status.success(), "{}", stderr(&straight));
+    let (a, b) = (
+        exr_pixels(&dir.join("resumed.exr")),
+        exr_pixels(&dir.join("straight.exr")),
+    );
+    assert!(max_relative(&a, &b) <= 1e-6, "{}", max_relative(&a, &b));
+}
