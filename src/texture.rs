@@ -5,7 +5,8 @@
 //! - `bitmap`: an image file — PNG or JPEG (8 bits a channel, decoded from sRGB to linear
 //!   unless `raw`), OpenEXR or Radiance HDR (linear) — looked up bilinearly between texel
 //!   centres (or nearest), wrapping `repeat`, `mirror` or `clamp`; v = 0 is the image's
-//!   bottom row, as OBJ texture coordinates have it;
+//!   top row, as in Mitsuba 3 (whose OBJ reader, like ours, stores a `vt` as (u, 1 − v), so an
+//!   OBJ's v = 0 is the bottom row as that format means);
 //! - `checkerboard`: two values alternating on the unit square's 2 × 2 cells.
 //!
 //! Every kind takes a 2D affine transform of (u, v) first (`to_uv`: scale and offset).
@@ -140,12 +141,12 @@ impl Bitmap {
         &self.image
     }
 
-    /// The value at `uv` (v = 0 the bottom row).
+    /// The value at `uv` (v = 0 the top row).
     pub fn eval(&self, uv: Vec2) -> Vec3 {
         let (w, h) = (self.image.width(), self.image.height());
         // Texel coordinates with row 0 at the top of the file.
         let x = uv.x * w as f32 - 0.5;
-        let y = (1.0 - uv.y) * h as f32 - 0.5;
+        let y = uv.y * h as f32 - 0.5;
         if !(x.is_finite() && y.is_finite()) {
             return Vec3::ZERO;
         }
@@ -261,16 +262,16 @@ mod tests {
     #[test]
     fn bitmap_texel_centres_and_orientation() {
         let b = Bitmap::new(image_2x2(), Wrap::Clamp, Filter::Bilinear);
-        // v = 0 is the bottom row.
-        assert_eq!(b.eval(Vec2::new(0.25, 0.25)), Vec3::Z);
-        assert_eq!(b.eval(Vec2::new(0.75, 0.25)), Vec3::ONE);
-        assert_eq!(b.eval(Vec2::new(0.25, 0.75)), Vec3::X);
-        assert_eq!(b.eval(Vec2::new(0.75, 0.75)), Vec3::Y);
+        // v = 0 is the top row.
+        assert_eq!(b.eval(Vec2::new(0.25, 0.75)), Vec3::Z);
+        assert_eq!(b.eval(Vec2::new(0.75, 0.75)), Vec3::ONE);
+        assert_eq!(b.eval(Vec2::new(0.25, 0.25)), Vec3::X);
+        assert_eq!(b.eval(Vec2::new(0.75, 0.25)), Vec3::Y);
         // Halfway between the two top texels.
-        let mid = b.eval(Vec2::new(0.5, 0.75));
+        let mid = b.eval(Vec2::new(0.5, 0.25));
         assert!((mid - Vec3::new(0.5, 0.5, 0.0)).abs().max_element() < 1e-6);
         let n = Bitmap::new(image_2x2(), Wrap::Clamp, Filter::Nearest);
-        assert_eq!(n.eval(Vec2::new(0.49, 0.76)), Vec3::X);
+        assert_eq!(n.eval(Vec2::new(0.49, 0.24)), Vec3::X);
     }
 
     #[test]

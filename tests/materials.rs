@@ -338,3 +338,35 @@ fn mtl_maps_and_roughness() {
         "{kd}"
     );
 }
+
+/// An OBJ's texture appears as authored: the image's top row at the top of a quad whose
+/// upper vertices have v = 1 (OBJ counts v up from the image's bottom).
+#[test]
+fn obj_textures_are_upright() {
+    let dir = common::temp_dir("materials-upright");
+    let mut img = image::RgbImage::new(1, 2);
+    img.put_pixel(0, 0, image::Rgb([255, 0, 0]));
+    img.put_pixel(0, 1, image::Rgb([0, 0, 255]));
+    img.save(dir.join("tb.png")).unwrap();
+    std::fs::write(dir.join("q.mtl"), "newmtl tex\nKd 1 1 1\nmap_Kd tb.png\n").unwrap();
+    std::fs::write(
+        dir.join("q.obj"),
+        "mtllib q.mtl\nv -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n\
+         usemtl tex\nf 1/1 2/2 3/3 4/4\n",
+    )
+    .unwrap();
+    let text = SceneHead {
+        camera: Some(([0.0, 0.0, 3.0], [0.0; 3], 30.0)),
+        width: 8,
+        height: 8,
+        spp: 4,
+        mode: Some("rgb"),
+        ..SceneHead::DEFAULT
+    }
+    .scene("[[mesh]]\npath = \"q.obj\"\nnormals = \"flat\"\n");
+    let (out, _) = common::render_toml(&text, &dir, Backend::Bvh);
+    let px = out.film.pixels();
+    let (top, bottom) = (px[8 + 4], px[6 * 8 + 4]);
+    assert!(top.x > 0.5 && top.z < 0.1, "top {top}");
+    assert!(bottom.z > 0.5 && bottom.x < 0.1, "bottom {bottom}");
+}
