@@ -32,11 +32,10 @@ use crate::integrator::RayCounts;
 use crate::optics;
 use crate::rng::Rng;
 use crate::scene::{Material, Mode, RenderSettings, Scene, SideIndices, Surface, SurfaceHit};
-pub use crate::spectrum::Colour;
+use crate::spectrum::Colour;
 use crate::spectrum::LUMINANCE;
 use crate::spectrum::{lanes::hero_lane, LaneSample, LaneTable};
 use glam::{Vec2, Vec3, Vec3A, Vec4};
-use num_complex::Complex64;
 
 /// Index of the air medium in [`Scene::media`].
 pub const AIR: u16 = 0;
@@ -139,11 +138,6 @@ impl MediumSample {
             absorbing: sigma_a.cmpgt(Vec4::ZERO).any(),
             dispersive,
         }
-    }
-
-    /// The complex index n + ik of lane `l`.
-    pub fn eta(&self, l: usize) -> Complex64 {
-        Complex64::new(self.n[l] as f64, self.k[l] as f64)
     }
 }
 
@@ -691,9 +685,9 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
             p: sh.p.into(),
             ng,
             viewer_side: -d_ng,
-            interface: material.surface.is_interface(),
         };
-        let direct = if bsdf.lobes().has_non_specular() {
+        let lobes = bsdf.lobes();
+        let direct = if lobes.has_non_specular() {
             self.sunlight(&bsdf, &frame, wo, &next)
         } else {
             Vec4::ZERO
@@ -724,7 +718,6 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         }
         // Random numbers only for the choices the BSDF has: none for a single delta lobe (a
         // mirror), a lobe choice where it has several, a direction where one is not delta.
-        let lobes = bsdf.lobes();
         let u_lobe = if lobes.has_several() {
             self.rng().uniform()
         } else {
@@ -803,12 +796,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         }
         let ray = spawn(next.p, next.ng, dir, self.offset_floor);
         let (kind, stack) = if lobe.is_transmission() {
-            let stack = if next.interface {
-                next.through
-            } else {
-                next.at.stack
-            };
-            (RayKind::Refraction, stack)
+            (RayKind::Refraction, next.through)
         } else {
             (RayKind::Reflection, next.at.stack)
         };
@@ -826,14 +814,13 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
 /// the geometry they are checked against.
 struct Next {
     at: Arrival,
-    /// The media stack after crossing the surface (an interface's other side).
+    /// The media stack after crossing the surface: an interface's other side; the same
+    /// stack where the surface separates no media (a thin sheet, a mask, a null surface).
     through: MediaStack,
     p: Vec3,
     ng: Vec3,
     /// wo·n_g: positive on the side the normal points to.
     viewer_side: f32,
-    /// Whether crossing the surface changes medium.
-    interface: bool,
 }
 
 impl Next {

@@ -234,27 +234,17 @@ pub struct SunSpec {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(try_from = "MaterialFields")]
 pub struct MaterialSpec {
-    pub name: String,
-    pub illum: u8,
+    /// The keys as written (also reachable through `Deref`: `spec.name`, `spec.kd`, …).
+    pub fields: MaterialFields,
     /// The kind, from `type` or else `illum`, and whether `type` named a rough kind.
     pub kind: (Surface, bool),
-    pub kd: Option<[f32; 3]>,
-    pub ks: Option<[f32; 3]>,
-    pub ke: Option<[f32; 3]>,
-    pub ni: Option<f32>,
-    pub d: Option<f32>,
-    pub medium: Option<String>,
-    pub alpha: Option<f32>,
-    pub alpha_u: Option<f32>,
-    pub alpha_v: Option<f32>,
-    pub distribution: Option<Distribution>,
-    pub two_sided: Option<bool>,
-    pub opacity: Option<f32>,
-    pub nonlinear: bool,
-    pub kd_texture: Option<Spanned<TextureSpec>>,
-    pub ks_texture: Option<Spanned<TextureSpec>>,
-    pub alpha_texture: Option<Spanned<TextureSpec>>,
-    pub opacity_texture: Option<Spanned<TextureSpec>>,
+}
+
+impl std::ops::Deref for MaterialSpec {
+    type Target = MaterialFields;
+    fn deref(&self) -> &MaterialFields {
+        &self.fields
+    }
 }
 
 /// The default roughness of a kind named rough without an `alpha` (Mitsuba's default).
@@ -262,39 +252,18 @@ pub const DEFAULT_ALPHA: f32 = 0.1;
 
 impl TryFrom<MaterialFields> for MaterialSpec {
     type Error = String;
-    fn try_from(f: MaterialFields) -> std::result::Result<Self, String> {
-        let kind = match &f.kind {
+    fn try_from(fields: MaterialFields) -> std::result::Result<Self, String> {
+        let kind = match &fields.type_name {
             Some(t) => Surface::from_type(t).ok_or_else(|| {
                 format!(
                     "material '{}': unknown type \"{t}\" (one of {})",
-                    f.name,
+                    fields.name,
                     Surface::TYPES.join(", ")
                 )
             })?,
-            None => (Surface::from_illum(f.illum), false),
+            None => (Surface::from_illum(fields.illum), false),
         };
-        let spec = MaterialSpec {
-            name: f.name,
-            illum: f.illum,
-            kind,
-            kd: f.kd,
-            ks: f.ks,
-            ke: f.ke,
-            ni: f.ni,
-            d: f.d,
-            medium: f.medium,
-            alpha: f.alpha,
-            alpha_u: f.alpha_u,
-            alpha_v: f.alpha_v,
-            distribution: f.distribution,
-            two_sided: f.two_sided,
-            opacity: f.opacity,
-            nonlinear: f.nonlinear.unwrap_or(false),
-            kd_texture: f.kd_texture,
-            ks_texture: f.ks_texture,
-            alpha_texture: f.alpha_texture,
-            opacity_texture: f.opacity_texture,
-        };
+        let spec = MaterialSpec { fields, kind };
         spec.check()?;
         Ok(spec)
     }
@@ -366,7 +335,7 @@ impl MaterialSpec {
                 "material '{name}': give opacity or opacity_texture, not both"
             ));
         }
-        if self.nonlinear && surface != Surface::Plastic {
+        if self.nonlinear == Some(true) && surface != Surface::Plastic {
             return Err(format!("material '{name}': nonlinear is for plastics"));
         }
         let diffuse_base = matches!(surface, Surface::Diffuse | Surface::Plastic);
@@ -391,7 +360,7 @@ impl MaterialSpec {
 pub struct MaterialFields {
     pub name: String,
     #[serde(rename = "type")]
-    pub kind: Option<String>,
+    pub type_name: Option<String>,
     #[serde(default = "default_illum")]
     pub illum: u8,
     /// Colours are checked as an MTL file's are: finite and non-negative.

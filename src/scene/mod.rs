@@ -83,7 +83,7 @@ impl Material {
         if let Some(two_sided) = m.two_sided {
             mat.two_sided = two_sided;
         }
-        mat.nonlinear = m.nonlinear;
+        mat.nonlinear = m.nonlinear.unwrap_or(false);
         let texture = |t: &Option<file::Spanned<file::TextureSpec>>, key: &str| {
             t.as_ref()
                 .map(|t| {
