@@ -47,6 +47,7 @@ pub mod film;
 pub mod image_io;
 mod input;
 pub mod integrator;
+pub mod light;
 pub mod media;
 pub mod memory;
 pub mod optics;

@@ -137,3 +137,83 @@ pub fn cosine_hemisphere(n: Vec3, u1: f32, u2: f32) -> Vec3 {
     let (t, b) = n.any_orthonormal_pair();
     (x * t + y * b + z * n).normalize()
 }
+
+/// Uniform direction in the cone of half-angle θ_max about +z from [0, 1)², given
+/// `one_minus_cos` = 1 − cos θ_max (exact for tiny cones, where cos θ_max rounds to 1):
+/// cos θ uniform on [cos θ_max, 1]; pdf = 1 / (2π (1 − cos θ_max)).
+#[inline]
+pub fn uniform_cone(one_minus_cos: f32, u1: f32, u2: f32) -> Vec3 {
+    let a = u1 * one_minus_cos;
+    // sin²θ = 1 − (1 − a)² = a (2 − a), without the cancellation.
+    let r = (a * (2.0 - a)).max(0.0).sqrt();
+    let (s, c) = (std::f32::consts::TAU * u2).sin_cos();
+    Vec3::new(r * c, r * s, 1.0 - a)
+}
+
+/// Solid-angle density of [`uniform_cone`]: 1 / (2π (1 − cos θ_max)).
+#[inline]
+pub fn uniform_cone_pdf(one_minus_cos: f32) -> f32 {
+    1.0 / (std::f32::consts::TAU * one_minus_cos)
+}
+
+/// 1 − cos θ for sin²θ = `sin2` ≤ 1, without the cancellation: sin²θ / (1 + cos θ).
+#[inline]
+pub fn one_minus_cos(sin2: f32) -> f32 {
+    let sin2 = sin2.clamp(0.0, 1.0);
+    sin2 / (1.0 + (1.0 - sin2).sqrt())
+}
+
+/// Uniform barycentrics (b₁, b₂) of the triangle from [0, 1)², area-preserving (the square
+/// folded onto the triangle by √u): b₁ = 1 − √u₁, b₂ = u₂ √u₁.
+#[inline]
+pub fn uniform_triangle(u1: f32, u2: f32) -> Vec2 {
+    let s = u1.sqrt();
+    Vec2::new(1.0 - s, u2 * s)
+}
+
+/// The power heuristic (β = 2) weight of a strategy of density `a` against one of density `b`:
+/// a² / (a² + b²) (Veach 1997); 1 where `b` is 0, and 0 where both are.
+#[inline]
+pub fn power_heuristic(a: f32, b: f32) -> f32 {
+    let (a2, b2) = (a * a, b * b);
+    if a2 == 0.0 {
+        return 0.0;
+    }
+    if !a2.is_finite() {
+        // A density too large to square (a near-delta lobe): that strategy takes it all.
+        return if b2.is_finite() || b.is_nan() {
+            1.0
+        } else {
+            0.5
+        };
+    }
+    a2 / (a2 + b2)
+}
+
+#[cfg(test)]
+mod light_sampling_tests {
+    use super::*;
+
+    #[test]
+    fn power_heuristic_weights_sum_to_one() {
+        for (a, b) in [(1.0f32, 1.0f32), (0.3, 7.0), (1e-20, 2.0), (1e30, 1e-3)] {
+            let s = power_heuristic(a, b) + power_heuristic(b, a);
+            assert!((s - 1.0).abs() < 1e-6, "{a} {b}: {s}");
+        }
+        assert_eq!(power_heuristic(0.0, 1.0), 0.0);
+        assert_eq!(power_heuristic(1.0, 0.0), 1.0);
+        assert_eq!(power_heuristic(0.0, 0.0), 0.0);
+    }
+
+    #[test]
+    fn cone_and_triangle_samples_stay_inside() {
+        let mut rng = crate::rng::Rng::new(7, 1);
+        for _ in 0..10_000 {
+            let (u1, u2) = rng.uniform2();
+            let d = uniform_cone(0.1, u1, u2);
+            assert!((d.length() - 1.0).abs() < 1e-5 && d.z >= 0.9 - 1e-6);
+            let b = uniform_triangle(u1, u2);
+            assert!(b.x >= 0.0 && b.y >= 0.0 && b.x + b.y <= 1.0 + 1e-6);
+        }
+    }
+}

@@ -142,6 +142,13 @@ pub trait Traverse: Sync {
     fn intersect_coherent(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
         self.intersect_many(rays, hits)
     }
+    /// For each ray of a batch (a wave's shadow rays) whether anything is hit with `t` in
+    /// `[tnear, tfar]`. The default tests the rays one by one.
+    fn occluded_many(&self, rays: &[Ray], occluded: &mut [bool]) {
+        for (ray, o) in rays.iter().zip(occluded.iter_mut()) {
+            *o = self.occluded(ray);
+        }
+    }
     /// A short human-readable name ("embree", "bvh").
     fn name(&self) -> &'static str;
 }

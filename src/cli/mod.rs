@@ -110,6 +110,11 @@ struct RenderArgs {
     /// Russian roulette after the split bounces.
     #[arg(long, value_parser = parse_on_off)]
     roulette: Option<bool>,
+    /// How paths find the lights: mis (light and BSDF sampling, the power heuristic; the
+    /// default), nee (light sampling only) or bsdf (only by meeting them; delta lights are
+    /// still sampled).
+    #[arg(long, value_enum)]
+    lights: Option<LightsArg>,
     /// Spectral rendering (four wavelengths per path; the default).
     #[arg(long, conflicts_with = "rgb")]
     spectral: bool,
@@ -164,6 +169,24 @@ fn parse_size(s: &str) -> std::result::Result<(u32, u32), String> {
         return Err("width and height must be at least 1".into());
     }
     Ok((w, h))
+}
+
+/// `--lights`: [`specula::scene::LightSampling`] on the command line.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum LightsArg {
+    Mis,
+    Nee,
+    Bsdf,
+}
+
+impl From<LightsArg> for specula::scene::LightSampling {
+    fn from(a: LightsArg) -> Self {
+        match a {
+            LightsArg::Mis => Self::Mis,
+            LightsArg::Nee => Self::Nee,
+            LightsArg::Bsdf => Self::Bsdf,
+        }
+    }
 }
 
 fn parse_on_off(s: &str) -> std::result::Result<bool, String> {
@@ -347,6 +370,9 @@ fn render(args: RenderArgs) -> Result<()> {
         }
         if let Some(v) = args.roulette {
             s.roulette = v;
+        }
+        if let Some(v) = args.lights {
+            s.lights = v.into();
         }
         if args.spectral {
             s.mode = specula::scene::Mode::Spectral;

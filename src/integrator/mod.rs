@@ -30,7 +30,9 @@ use crate::spectrum::{LaneSample, LaneTable};
 use glam::{DVec3, Vec3, Vec4};
 
 use crossbeam_deque::{Injector, Steal};
-use path::{Escape, MediaTable, MediumSample, PathMedia, PathTracer, Paths, Segment, WaveOut};
+use path::{
+    Escape, MediaTable, MediumSample, PathMedia, PathTracer, Paths, Segment, Shadow, WaveOut,
+};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
@@ -432,6 +434,11 @@ struct Batch<'m> {
     escapes: Vec<Escape>,
     escape_dirs: Vec<Vec3>,
     escape_rgb: Vec<Vec3>,
+    /// The wave's shadow rays (light samples), what each brings if unoccluded, and whether
+    /// it is occluded.
+    shadows: Vec<Shadow>,
+    shadow_rays: Vec<Ray>,
+    occluded: Vec<bool>,
     /// The camera paths' lanes ([`CameraStart`]).
     camera: Box<CameraLanes>,
 }
@@ -507,7 +514,8 @@ pub fn render_job<T: Traverse>(
     } = job;
     let (in_view, mut film) = rayon::join(
         || {
-            (!control.trace_out_of_view)
+            // A sun's disc is seen by camera rays that meet nothing: they must be shaded.
+            (!control.trace_out_of_view && scene.lights.discs().is_empty())
                 .then(|| raygen.film_mask(w, h, &scene.shapes()))
                 .flatten()
         },
@@ -740,6 +748,9 @@ impl<T: Traverse> Context<'_, T> {
                 escapes: Vec::with_capacity(2 * m),
                 escape_dirs: Vec::with_capacity(2 * m),
                 escape_rgb: Vec::with_capacity(2 * m),
+                shadows: Vec::with_capacity(m),
+                shadow_rays: Vec::with_capacity(m),
+                occluded: Vec::with_capacity(m),
                 direct: Vec::with_capacity(m),
                 camera: Box::default(),
             },
@@ -879,6 +890,7 @@ impl<T: Traverse> Context<'_, T> {
                 self.accel.intersect_many(&batch.rays, hits);
             }
             self.shade_wave(batch, counts);
+            self.trace_shadows(batch);
             // The next wave: reflections (the buffers themselves, swapped in), then
             // refractions.
             std::mem::swap(&mut batch.wave, &mut batch.reflected);
@@ -890,6 +902,27 @@ impl<T: Traverse> Context<'_, T> {
         }
         self.add_escapes(batch);
         true
+    }
+
+    /// Traces the wave's shadow rays together and adds what the unoccluded ones bring to
+    /// their paths' radiance.
+    #[inline]
+    fn trace_shadows(&self, batch: &mut Batch<'_>) {
+        let n = batch.shadow_rays.len();
+        if n == 0 {
+            return;
+        }
+        batch.occluded.clear();
+        batch.occluded.resize(n, false);
+        self.accel
+            .occluded_many(&batch.shadow_rays, &mut batch.occluded);
+        for (s, &blocked) in batch.shadows.iter().zip(&batch.occluded) {
+            if !blocked {
+                batch.radiance[s.path as usize] += s.radiance;
+            }
+        }
+        batch.shadows.clear();
+        batch.shadow_rays.clear();
     }
 
     /// Whether the camera rays of `pixels` may meet a shape of the scene (see
@@ -929,6 +962,8 @@ impl<T: Traverse> Context<'_, T> {
         batch.samples.clear();
         batch.escapes.clear();
         batch.escape_dirs.clear();
+        batch.shadows.clear();
+        batch.shadow_rays.clear();
         // Per path, in lanes: the pixel's key and seeds, the sample, the pixel's corner.
         let lanes = &mut *batch.camera;
         // Escaping paths need no wavelengths: their colour is the expectation over them
@@ -1083,6 +1118,8 @@ impl<T: Traverse> Context<'_, T> {
             samples,
             escapes,
             escape_dirs,
+            shadows,
+            shadow_rays,
             ..
         } = batch;
         let paths = Paths {
@@ -1094,6 +1131,8 @@ impl<T: Traverse> Context<'_, T> {
         let out = WaveOut {
             escapes,
             escape_dirs,
+            shadows,
+            shadow_rays,
             reflected,
             reflected_rays,
             refracted,
@@ -1101,7 +1140,6 @@ impl<T: Traverse> Context<'_, T> {
         };
         let mut tracer = PathTracer::new(
             self.scene,
-            self.accel,
             media,
             self.lane_table,
             paths,

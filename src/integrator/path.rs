@@ -19,23 +19,33 @@
 //! next wave. A split dielectric queues both branches, so splitting needs no recursion.
 //!
 //! Every material is shaded by one step ([`PathTracer::shade`]): the material builds its BSDF
-//! for the path's lanes ([`Material::bsdf`](crate::scene::Material::bsdf)), the step lights
-//! it by the sun where it has a non-delta lobe, then follows it as the one termination policy
-//! says ([`termination`]: splitting on the first bounces, Russian roulette
+//! for the path's lanes ([`Material::bsdf`](crate::scene::Material::bsdf)); where it has a
+//! non-delta lobe the step samples one light ([`crate::light`]) and queues its shadow ray on
+//! the wave's shadow queue (traced together after the wave's shading, [`Shadow`]), weighted
+//! against the BSDF's own sampling by multiple importance sampling; then it follows the BSDF
+//! as the one termination policy says ([`termination`]: splitting on the first bounces, Russian roulette
 //! after them, `max_depth`).
 
 use super::termination::{self, Termination};
 use crate::accel::Hit;
-use crate::accel::{Ray, Traverse};
+use crate::accel::Ray;
 use crate::bsdf::{BsdfSample, Frame, Lobe, SurfaceBsdf};
 use crate::integrator::RayCounts;
+use crate::light::Light;
 use crate::optics;
 use crate::rng::Rng;
-use crate::scene::{Material, Mode, RenderSettings, Scene, SideIndices, Surface, SurfaceHit};
+use crate::sampling::power_heuristic;
+use crate::scene::{
+    LightSampling, Material, Mode, RenderSettings, Scene, SideIndices, Surface, SurfaceHit,
+};
 use crate::spectrum::Colour;
 use crate::spectrum::LUMINANCE;
 use crate::spectrum::{lanes::hero_lane, LaneSample, LaneTable};
 use glam::{Vec2, Vec3, Vec3A, Vec4};
+
+/// How far short of a light's point a shadow ray stops, relative to the distance: the light's
+/// own surface must not occlude it.
+const SHADOW_MARGIN: f32 = 1e-4;
 
 /// Index of the air medium in [`Scene::media`].
 pub const AIR: u16 = 0;
@@ -362,9 +372,8 @@ pub struct Paths<'a> {
 
 /// The shading of one wave: everything its segments need, borrowed for the wave, and the state
 /// of the path being shaded.
-pub struct PathTracer<'a, 'm, T: Traverse> {
+pub struct PathTracer<'a, 'm> {
     scene: &'a Scene,
-    accel: &'a T,
     media: &'a mut PathMedia<'m>,
     /// Spectral mode: the spectra at the paths' wavelengths.
     lane_table: Option<&'a LaneTable>,
@@ -396,6 +405,10 @@ pub struct Segment {
     pub stack: MediaStack,
     /// The throughput from the camera to the ray's origin (lanes).
     pub weight: Vec4,
+    /// The solid-angle density with which the BSDF sampled the ray's direction, for the MIS
+    /// weight of the light it may meet; 0 for a camera ray and after a delta lobe (what it
+    /// meets counts in full: no light sample could have found it).
+    pub pdf: f32,
 }
 
 impl Segment {
@@ -406,6 +419,7 @@ impl Segment {
             depth: 0,
             stack: MediaStack::default(),
             weight: Vec4::ONE,
+            pdf: 0.0,
         }
     }
 }
@@ -424,6 +438,19 @@ pub struct WaveOut<'a> {
     pub reflected_rays: &'a mut Vec<Ray>,
     pub refracted: &'a mut Vec<Segment>,
     pub refracted_rays: &'a mut Vec<Ray>,
+    /// The light samples' shadow rays, traced as a wave of their own after this one's shading,
+    /// and what each brings, entry for entry.
+    pub shadows: &'a mut Vec<Shadow>,
+    pub shadow_rays: &'a mut Vec<Ray>,
+}
+
+/// A light sample of path `path`: `radiance` (lanes, with the path's throughput, the BSDF,
+/// the light's density and the MIS weight) is added to the path's radiance if its shadow ray
+/// is unoccluded.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Shadow {
+    pub path: u32,
+    pub radiance: Vec4,
 }
 
 /// A ray of path `path` that escaped to the environment with throughput `weight` (the active
@@ -481,13 +508,12 @@ pub fn initial_lanes(mode: Mode) -> Vec4 {
     }
 }
 
-impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
+impl<'a, 'm> PathTracer<'a, 'm> {
     /// A tracer for one wave of the batch whose paths are `paths`; `lane_table` is `Some` in
     /// spectral mode.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         scene: &'a Scene,
-        accel: &'a T,
         media: &'a mut PathMedia<'m>,
         lane_table: Option<&'a LaneTable>,
         paths: Paths<'a>,
@@ -498,7 +524,6 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
     ) -> Self {
         PathTracer {
             scene,
-            accel,
             media,
             lane_table,
             paths,
@@ -541,9 +566,10 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
     }
 
     /// Shades `seg`, whose closest hit is `hit`: adds the radiance the vertex adds to the path
-    /// (emission, direct sunlight), weighted by the segment's throughput from the camera, to
+    /// (emission, with its MIS weight), weighted by the segment's throughput from the camera, to
     /// the path's radiance; records an escape if the ray left the scene (see [`Escape`]); queues
-    /// the path's next rays (one, or both branches of a split dielectric) in the [`WaveOut`].
+    /// the path's next rays (one, or both branches of a split dielectric) and its light sample's
+    /// shadow ray in the [`WaveOut`].
     #[inline]
     pub fn shade(&mut self, seg: &Segment, ray: &Ray, hit: Option<Hit>) {
         let k = seg.path as usize;
@@ -557,11 +583,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
             // Escaping to the environment (the most common segment, kept short): through an
             // absorbing medium nothing arrives.
             if self.media.absorption(seg.stack.current()).is_none() {
-                self.out.escapes.push(Escape {
-                    path: seg.path,
-                    weight: seg.weight * self.paths.active[k],
-                });
-                self.out.escape_dirs.push(ray.dir);
+                self.escape(seg, ray);
             }
             return;
         };
@@ -605,21 +627,26 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         }
         let material = &self.scene.materials[sh.material as usize];
         let mut total = Vec4::ZERO;
-        if material.ke != Vec3::ZERO {
-            total += beta * self.colour.illuminant(material.ke) * self.active;
+        if !material.emission.is_black()
+            && (material.emission_two_sided || ray.dir.dot(Vec3::from(sh.ng)) < 0.0)
+        {
+            let w = self.emission_weight(seg, ray, &h);
+            if w > 0.0 {
+                total += beta * material.emission.lanes(&self.colour) * self.active * w;
+            }
         }
         if !self.policy.scatters(depth) {
             return total;
         }
         let at = Arrival { depth, stack, beta };
-        total += beta * self.scatter(ray, &sh, material, at);
+        self.scatter(ray, &sh, material, at);
         total
     }
 
     /// The shading step of every material at a hit: builds the BSDF for the path's lanes in
-    /// the shading frame, lights it by the sun (returned: the radiance the vertex adds, per
-    /// unit throughput), and queues the continuations the termination policy allows.
-    fn scatter(&mut self, ray: &Ray, sh: &SurfaceHit, material: &'a Material, at: Arrival) -> Vec4 {
+    /// the shading frame, samples a light where the BSDF has a non-delta lobe (queued on the
+    /// shadow wave), and queues the continuations the termination policy allows.
+    fn scatter(&mut self, ray: &Ray, sh: &SurfaceHit, material: &'a Material, at: Arrival) {
         let d = ray.dir;
         let ng = Vec3::from(sh.ng);
         let d_ng = d.dot(ng);
@@ -687,11 +714,10 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
             viewer_side: -d_ng,
         };
         let lobes = bsdf.lobes();
-        let direct = if lobes.has_non_specular() {
-            self.sunlight(&bsdf, &frame, wo, &next)
-        } else {
-            Vec4::ZERO
-        };
+        if lobes.has_non_specular() {
+            self.sample_light(&bsdf, &frame, wo, &next);
+        }
+
         let split = self.policy.splits(at.depth);
         if split {
             if let Some(branches) = bsdf.delta_branches(wo) {
@@ -711,9 +737,9 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
                 }
                 for (dir, s) in world.into_iter().flatten() {
                     let w = s.weight * self.active;
-                    self.follow(&next, dir, s.lobe, w);
+                    self.follow(&next, dir, s.lobe, w, 0.0);
                 }
-                return direct;
+                return;
             }
         }
         // Random numbers only for the choices the BSDF has: none for a single delta lobe (a
@@ -730,7 +756,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
             Vec2::splat(0.5)
         };
         let Some(mut s) = bsdf.sample(wo, u_lobe, u) else {
-            return direct;
+            return;
         };
         let mut dir = frame.to_world(s.wi);
         if !next.consistent(dir, s.lobe) {
@@ -738,11 +764,11 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
                 // A delta lobe of a shading normal far from the facet's: the geometric normal's.
                 let geometric = geometric();
                 let Some(g) = bsdf.sample(geometric.to_local(-d), u_lobe, u) else {
-                    return direct;
+                    return;
                 };
                 (dir, s) = (geometric.to_world(g.wi), g);
             } else if s.lobe.is_transmission() {
-                return direct;
+                return;
             } else {
                 // A reflection sent below the surface by a tilted shading normal: mirrored
                 // across the geometric tangent plane.
@@ -752,44 +778,162 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
         let mut w = s.weight * self.active;
         if !split {
             let Some(f) = termination::roulette(termination::survival(w, s.eta), self.rng()) else {
-                return direct;
+                return;
             };
             w *= f;
         }
-        self.follow(&next, dir, s.lobe, w);
-        direct
+        let pdf = if s.lobe.is_specular() { 0.0 } else { s.pdf };
+        self.follow(&next, dir, s.lobe, w, pdf);
     }
 
-    /// The sun's light reflected (or transmitted) towards the viewer by `bsdf`, with a shadow
-    /// ray: f(wo, wi)·|cos θ_i|·E_sun over the active lanes.
-    fn sunlight(&mut self, bsdf: &SurfaceBsdf, frame: &Frame, wo: Vec3, next: &Next) -> Vec4 {
-        let Some(sun) = &self.scene.sun else {
-            return Vec4::ZERO;
+    /// The MIS weight of the emission a path meets at hit `h` of `ray` (its segment `seg`):
+    /// 1 from the camera and after a delta lobe, else the BSDF sample's share against the
+    /// light sample that could have found the same point (as the light strategy says).
+    #[inline]
+    fn emission_weight(&self, seg: &Segment, ray: &Ray, h: &Hit) -> f32 {
+        if seg.pdf == 0.0 {
+            return 1.0;
+        }
+        match self.scene.settings.lights {
+            LightSampling::Bsdf => 1.0,
+            LightSampling::Nee => 0.0,
+            LightSampling::Mis => {
+                let lights = &self.scene.lights;
+                let Some(i) = lights.of_primitive(h.geom_id, h.prim_id) else {
+                    return 1.0;
+                };
+                let len = ray.dir.length();
+                let (wi, distance) = (ray.dir / len, h.t * len);
+                let env = &self.scene.environment;
+                let p_light = lights.pmf(i) * lights.get(i).pdf_li(env, ray.origin, wi, distance);
+                power_heuristic(seg.pdf, p_light)
+            }
+        }
+    }
+
+    /// Records the escape of `seg`'s ray to the environment, with the MIS weight of a BSDF
+    /// sample against the environment's light samples, and adds a sun disc it meets.
+    #[inline]
+    fn escape(&mut self, seg: &Segment, ray: &Ray) {
+        let k = seg.path as usize;
+        let lights = &self.scene.lights;
+        let mut weight = seg.weight * self.paths.active[k];
+        let strategy = self.scene.settings.lights;
+        let mis = |pdf_light: f32| match strategy {
+            _ if seg.pdf == 0.0 => 1.0,
+            LightSampling::Bsdf => 1.0,
+            LightSampling::Nee => 0.0,
+            LightSampling::Mis => power_heuristic(seg.pdf, pdf_light),
         };
-        let wi = frame.to_local(sun.direction);
-        // The sun's side of the geometric surface must be the one the BSDF sees it on.
+        if !lights.discs().is_empty() {
+            let dir = ray.dir.normalize();
+            for &i in lights.discs() {
+                let Light::Directional(d) = lights.get(i) else {
+                    continue;
+                };
+                if d.contains(dir) {
+                    let w = mis(lights.pmf(i) * d.pdf_li(dir));
+                    let colour = match self.lane_table {
+                        None => Colour::Rgb,
+                        Some(table) => Colour::Spectral(table, self.paths.samples[k]),
+                    };
+                    self.paths.radiance[k] += weight * d.radiance().lanes(&colour) * w;
+                }
+            }
+        }
+        if let Some(env) = lights.environment() {
+            if seg.pdf > 0.0 {
+                let pdf = lights.pmf(env) * self.scene.environment.pdf(ray.dir.normalize());
+                weight *= mis(pdf);
+                if weight == Vec4::ZERO {
+                    return;
+                }
+            }
+        }
+        self.out.escapes.push(Escape {
+            path: seg.path,
+            weight,
+        });
+        self.out.escape_dirs.push(ray.dir);
+    }
+
+    /// Next-event estimation at a non-delta scattering event: one light, chosen by power,
+    /// sampled from the hit; what it brings through `bsdf` (f·|cos θ_i|·L / (pmf·pdf), with
+    /// the MIS weight against the BSDF's sampling where the light can also be hit) is queued
+    /// with its shadow ray for the wave's shadow pass.
+    fn sample_light(&mut self, bsdf: &SurfaceBsdf, frame: &Frame, wo: Vec3, next: &Next) {
+        let lights = &self.scene.lights;
+        if lights.is_empty() {
+            return;
+        }
+        let u = self.rng().uniform();
+        let (u1, u2) = self.rng().uniform2();
+        let Some((i, pmf)) = lights.choose(u) else {
+            return;
+        };
+        let light = lights.get(i);
+        let delta = light.is_delta();
+        let strategy = self.scene.settings.lights;
+        if strategy == LightSampling::Bsdf && !delta {
+            return;
+        }
+        let env = &self.scene.environment;
+        let Some(ls) = light.sample_li(env, next.p, Vec2::new(u1, u2)) else {
+            return;
+        };
+        let wi = frame.to_local(ls.wi);
+        // The light's side of the geometric surface must be the one the BSDF sees it on.
         let reflected = wi.z * wo.z > 0.0;
-        let sun_side = sun.direction.dot(next.ng) * next.viewer_side;
-        if sun_side == 0.0 || (sun_side > 0.0) != reflected {
-            return Vec4::ZERO;
+        let light_side = ls.wi.dot(next.ng) * next.viewer_side;
+        if light_side == 0.0 || (light_side > 0.0) != reflected {
+            return;
         }
         let f = bsdf.eval(wo, wi);
         if f == Vec4::ZERO {
-            return Vec4::ZERO;
+            return;
         }
+        let p_light = pmf * ls.pdf;
+        let mut w = f * (wi.z.abs() / p_light);
+        if !delta && strategy == LightSampling::Mis {
+            w *= power_heuristic(p_light, bsdf.pdf(wo, wi));
+        }
+        // Through an absorbing medium on the light's side: Beer–Lambert to the light (nothing
+        // arrives from infinitely far).
+        let medium = if reflected {
+            next.at.stack.current()
+        } else {
+            next.through.current()
+        };
+        if let Some(sigma_a) = self.media.absorption(medium) {
+            if !ls.distance.is_finite() {
+                return;
+            }
+            w *= Vec4::from_array(
+                sigma_a
+                    .to_array()
+                    .map(|s| optics::beer_lambert(s as f64, ls.distance as f64) as f32),
+            );
+        }
+        let radiance = next.at.beta * w * ls.emission.lanes(&self.colour) * self.active;
+        if radiance == Vec4::ZERO || !radiance.is_finite() {
+            return;
+        }
+        let mut shadow = spawn(next.p, next.ng, ls.wi, self.offset_floor);
+        // Short of the light's own surface.
+        shadow.tfar = ls.distance * (1.0 - SHADOW_MARGIN);
         self.counts.shadow += 1;
-        let shadow = spawn(next.p, next.ng, sun.direction, self.offset_floor);
-        if self.accel.occluded(&shadow) {
-            return Vec4::ZERO;
-        }
-        f * wi.z.abs() * self.colour.illuminant(sun.irradiance) * self.active
+        self.out.shadows.push(Shadow {
+            path: self.path,
+            radiance,
+        });
+        self.out.shadow_rays.push(shadow);
     }
 
     /// Queues the continuation in world direction `dir` of lobe `lobe` with event weight `w`
     /// (over the active lanes; roulette applied): a reflection in the same media, a
     /// transmission in the media on the far side of an interface.
     #[inline]
-    fn follow(&mut self, next: &Next, dir: Vec3, lobe: Lobe, w: Vec4) {
+    fn follow(&mut self, next: &Next, dir: Vec3, lobe: Lobe, w: Vec4, pdf: f32) {
         let weight = next.at.beta * w;
         if weight == Vec4::ZERO {
             return;
@@ -805,6 +949,7 @@ impl<'a, 'm, T: Traverse> PathTracer<'a, 'm, T> {
             depth: next.at.depth + 1,
             stack,
             weight,
+            pdf,
         };
         self.push(kind, seg, ray);
     }

@@ -5,6 +5,7 @@
 
 use crate::bsdf::Distribution;
 use crate::error::{Error, Result};
+pub use crate::scene::light_spec::{AreaShape, EmissionSpec, LightSpec};
 use crate::scene::Surface;
 use crate::texture::{Filter, UvTransform, Wrap};
 use serde::Deserialize;
@@ -27,6 +28,9 @@ pub struct SceneFile {
     pub media: MediaSpec,
     /// An optional directional light.
     pub sun: Option<SunSpec>,
+    /// `[[light]]` tables (an environment one is moved to `background` when read).
+    #[serde(default, rename = "light")]
+    pub lights: Vec<Spanned<LightSpec>>,
     #[serde(default, rename = "material")]
     pub materials: Vec<MaterialSpec>,
     /// Where each line of the text starts (byte offsets), for the lines of values checked
@@ -125,6 +129,9 @@ pub struct RenderSpec {
     /// `spectral` (default) or `rgb`.
     #[serde(default)]
     pub mode: crate::scene::Mode,
+    /// How paths find the lights: `mis` (default), `nee` or `bsdf`.
+    #[serde(default)]
+    pub lights: crate::scene::LightSampling,
 }
 
 impl Default for RenderSpec {
@@ -137,6 +144,7 @@ impl Default for RenderSpec {
             roulette: true,
             accel: None,
             mode: crate::scene::Mode::default(),
+            lights: crate::scene::LightSampling::default(),
         }
     }
 }
@@ -668,6 +676,8 @@ pub struct MeshSpec {
     pub fit: Option<f32>,
     #[serde(default)]
     pub normals: crate::scene::mesh::NormalMode,
+    /// The shape emits: an area light.
+    pub emission: Option<Spanned<EmissionSpec>>,
 }
 
 /// `[[sphere]]`: an exact sphere.
@@ -678,6 +688,8 @@ pub struct SphereSpec {
     pub center: [f32; 3],
     pub radius: f32,
     pub material: String,
+    /// The shape emits: an area light.
+    pub emission: Option<Spanned<EmissionSpec>>,
 }
 
 /// `[[quad]]`: the parallelogram `corner + s·edge1 + t·edge2`, s, t in [0, 1]; its normal is
@@ -692,13 +704,17 @@ pub struct QuadSpec {
     #[serde(deserialize_with = "vec3")]
     pub edge2: [f32; 3],
     pub material: String,
+    /// The shape emits: an area light.
+    pub emission: Option<Spanned<EmissionSpec>>,
 }
 
 /// A vector of exactly three numbers. serde's own `[f32; 3]` stops after three elements, and
 /// the TOML reader does not check that the array ends there, so `[1, 2, 3, 4]` would pass
 /// with its fourth number dropped. The error is raised while the array is read, so the TOML
 /// reader gives it the array's line.
-fn vec3<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<[f32; 3], D::Error> {
+pub(crate) fn vec3<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<[f32; 3], D::Error> {
     struct Three;
     impl<'de> serde::de::Visitor<'de> for Three {
         type Value = [f32; 3];
@@ -716,7 +732,9 @@ fn vec3<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<[f32; 3],
 }
 
 /// The elements of an array that must have three numbers, all of them read (and counted).
-fn three<'de, A: serde::de::SeqAccess<'de>>(mut seq: A) -> std::result::Result<[f32; 3], A::Error> {
+pub(crate) fn three<'de, A: serde::de::SeqAccess<'de>>(
+    mut seq: A,
+) -> std::result::Result<[f32; 3], A::Error> {
     let mut v = [0.0; 3];
     let mut n = 0;
     while let Some(x) = seq.next_element::<f32>()? {
@@ -732,7 +750,7 @@ fn three<'de, A: serde::de::SeqAccess<'de>>(mut seq: A) -> std::result::Result<[
 }
 
 /// [`vec3`] for an optional key (with `#[serde(default)]`: absent is `None`).
-fn opt_vec3<'de, D: serde::Deserializer<'de>>(
+pub(crate) fn opt_vec3<'de, D: serde::Deserializer<'de>>(
     d: D,
 ) -> std::result::Result<Option<[f32; 3]>, D::Error> {
     vec3(d).map(Some)
@@ -751,7 +769,40 @@ impl SceneFile {
         file.line_starts = std::iter::once(0)
             .chain(text.match_indices('\n').map(|(i, _)| i + 1))
             .collect();
+        file.move_environment_light(path)?;
         Ok(file)
+    }
+
+    /// An `environment` `[[light]]` is the `[background]`'s map: moved there (one map per
+    /// scene).
+    fn move_environment_light(&mut self, path: &Path) -> Result<()> {
+        let mut kept = Vec::with_capacity(self.lights.len());
+        for light in std::mem::take(&mut self.lights) {
+            let LightSpec::Environment {
+                path: map,
+                mapping,
+                rotation,
+                intensity,
+            } = light.get_ref()
+            else {
+                kept.push(light);
+                continue;
+            };
+            if self.background.environment.is_some() {
+                return Err(Error::parse(
+                    path,
+                    self.line_of(light.span().start),
+                    "a second environment map (the scene has one already: one per scene)",
+                ));
+            }
+            let b = &mut self.background;
+            b.environment = Some(map.clone());
+            b.mapping = mapping.clone();
+            b.rotation = *rotation;
+            b.intensity = *intensity;
+        }
+        self.lights = kept;
+        Ok(())
     }
 
     /// The line (1-based) of a byte offset of the text, if the file was parsed from one.

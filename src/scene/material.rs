@@ -155,7 +155,12 @@ pub struct Material {
     pub kd: Vec3,
     /// Specular tint (mirror, metal, plastic), times `ks_texture` if any.
     pub ks: Vec3,
-    pub ke: Vec3,
+    /// What the surface emits (radiance): the MTL `Ke`, a scene material's `ke`, or a shape's
+    /// `emission`; black for most.
+    pub emission: crate::light::Emission,
+    /// The emission leaves both sides (`ke`, as it always did); otherwise only the side the
+    /// geometric normal points to.
+    pub emission_two_sided: bool,
     /// Real index of refraction (MTL `Ni`), used when no MPML medium is matched; a plastic's
     /// coating index.
     pub ni: f32,
@@ -200,7 +205,8 @@ impl Material {
             surface,
             kd: Vec3::splat(0.8),
             ks: Vec3::ONE,
-            ke: Vec3::ZERO,
+            emission: crate::light::Emission::BLACK,
+            emission_two_sided: true,
             ni: 1.5,
             d: 1.0,
             medium: None,

@@ -2,6 +2,7 @@
 //! backend-independent step that turns a backend's minimal [`Hit`] into a [`SurfaceHit`].
 
 pub mod file;
+mod light_spec;
 mod material;
 pub mod mesh;
 pub mod uv;
@@ -13,6 +14,7 @@ use crate::bsdf::Distribution;
 use crate::camera::{Bounds, Camera};
 use crate::environment::Environment;
 use crate::error::{Error, Result};
+use crate::light::{Directional, Emission, Light, Lights, Point, Spot};
 use crate::media::{MediaLibrary, Medium};
 use crate::texture::Texture;
 use file::{Scale, SceneFile};
@@ -30,7 +32,7 @@ impl Material {
         let mut mat = Material::new(&m.name, illum, surface);
         mat.kd = m.kd.map(Vec3::from).unwrap_or(Vec3::splat(0.8));
         mat.ks = m.ks.map(Vec3::from).unwrap_or(Vec3::ONE);
-        mat.ke = m.ke.map(Vec3::from).unwrap_or(Vec3::ZERO);
+        mat.emission = Emission::rgb(m.ke.map(Vec3::from).unwrap_or(Vec3::ZERO));
         mat.ni = m.ni.unwrap_or(1.5);
         mat.d = m.d.unwrap_or(1.0);
         if let Some(alpha) = mtl_alpha(m, surface) {
@@ -72,7 +74,7 @@ impl Material {
         let mut mat = Material::new(&m.name, m.illum, surface);
         mat.kd = m.kd.map(Vec3::from).unwrap_or(Vec3::splat(0.8));
         mat.ks = m.ks.map(Vec3::from).unwrap_or(Vec3::ONE);
-        mat.ke = m.ke.map(Vec3::from).unwrap_or(Vec3::ZERO);
+        mat.emission = Emission::rgb(m.ke.map(Vec3::from).unwrap_or(Vec3::ZERO));
         mat.ni = m.ni.unwrap_or(if surface == Surface::Plastic {
             1.49
         } else {
@@ -229,6 +231,32 @@ impl Mode {
     }
 }
 
+/// How paths find the lights.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LightSampling {
+    /// At every non-delta scattering event one light sample with a shadow ray, combined with
+    /// the BSDF's sample by multiple importance sampling (the power heuristic).
+    #[default]
+    Mis,
+    /// Light samples only: a BSDF-sampled path that meets a light after a non-delta event
+    /// counts nothing there (after a delta event, or from the camera, it counts in full).
+    Nee,
+    /// Paths find lights only by meeting them; delta lights (point, spot, a sun without a
+    /// disc), which nothing can meet, are still sampled.
+    Bsdf,
+}
+
+impl LightSampling {
+    pub fn name(self) -> &'static str {
+        match self {
+            LightSampling::Mis => "mis",
+            LightSampling::Nee => "nee",
+            LightSampling::Bsdf => "bsdf",
+        }
+    }
+}
+
 /// Integrator settings of a scene (overridable from the command line).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RenderSettings {
@@ -240,6 +268,8 @@ pub struct RenderSettings {
     pub seed: u64,
     pub split: u32,
     pub roulette: bool,
+    /// How paths find the lights.
+    pub lights: LightSampling,
     pub exposure: f32,
     /// Keep each pixel's per-channel statistics for [`Film::variance_image`](crate::film::Film::variance_image)
     /// (the film then holds 96 bytes a pixel instead of 40). The luminance statistics behind
@@ -260,8 +290,9 @@ pub struct Scene {
     pub settings: RenderSettings,
     /// The backend the scene file asks for, if any.
     pub accel: Option<crate::accel::Backend>,
-    /// The directional light, if any.
-    pub sun: Option<Sun>,
+    /// The lights: emitting shapes, the `[[light]]`s and the sun, the environment; and the
+    /// chooser that picks one per shadow ray.
+    pub lights: Lights,
     /// The output file the scene file names, if any.
     pub output: Option<PathBuf>,
     /// The length of one scene unit in metres.
@@ -295,6 +326,11 @@ fn num(x: f32) -> String {
     }
 }
 
+/// A vector as messages show it: `[x, y, z]`, each as [`num`] writes it.
+fn vec3_text(c: Vec3) -> String {
+    format!("[{}, {}, {}]", num(c.x), num(c.y), num(c.z))
+}
+
 /// The largest radiance a scene may emit, after the environment's intensity and the exposure:
 /// far above any real HDR map (the sun's luminance is 1.6·10⁹ cd/m²), and small enough that
 /// nothing the film sums overflows f32 (3.4·10³⁸): a pixel's sum of up to 2³² samples, and the
@@ -312,22 +348,27 @@ impl Brightest {
         file: &SceneFile,
         path: &Path,
         base_dir: &Path,
-        sun: Option<&Sun>,
+        lights: impl Iterator<Item = (f32, String)>,
     ) -> Result<Brightest> {
-        let v = |c: Vec3| format!("[{}, {}, {}]", num(c.x), num(c.y), num(c.z));
+        let v = vec3_text;
         let mut sources: Vec<(f32, String)> = materials
             .map(|(m, src)| {
                 let source = if src == path {
-                    format!("{}: material '{}' (ke {})", src.display(), m.name, v(m.ke))
+                    format!(
+                        "{}: material '{}' (ke {})",
+                        src.display(),
+                        m.name,
+                        v(m.emission.rgb)
+                    )
                 } else {
                     format!(
                         "{}: material '{}' of its MTL file (Ke {})",
                         src.display(),
                         m.name,
-                        v(m.ke)
+                        v(m.emission.rgb)
                     )
                 };
-                (m.ke.max_element(), source)
+                (m.emission.rgb.max_element(), source)
             })
             .collect();
         match environment {
@@ -357,12 +398,7 @@ impl Brightest {
                 ));
             }
         }
-        if let Some(sun) = sun {
-            sources.push((
-                sun.irradiance.max_element(),
-                format!("{}: sun.irradiance {}", path.display(), v(sun.irradiance)),
-            ));
-        }
+        sources.extend(lights);
         let mut brightest = Brightest::default();
         for (radiance, source) in sources {
             if radiance.is_nan() || radiance > MAX_RADIANCE {
@@ -376,15 +412,6 @@ impl Brightest {
         }
         Ok(brightest)
     }
-}
-
-/// A directional light.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Sun {
-    /// Unit direction towards the light.
-    pub direction: Vec3,
-    /// Irradiance on a surface facing the light.
-    pub irradiance: Vec3,
 }
 
 /// The backend-independent shading record of a hit.
@@ -485,6 +512,39 @@ impl Scene {
                 return Err(err(format!("material '{}' is defined twice", spec.name)));
             }
         }
+        // `area` lights of their own: black shapes with an emitting material each.
+        let (mut area_spheres, mut area_quads) = (Vec::new(), Vec::new());
+        for light in &file.lights {
+            let file::LightSpec::Area { shape, emission } = light.get_ref() else {
+                continue;
+            };
+            let line = file.line_of(light.span().start).unwrap_or(0);
+            let name = format!("area light (line {line})");
+            let mut lamp = Material::new(&name, 0, Surface::Diffuse);
+            lamp.kd = Vec3::ZERO;
+            lamp.emission = emission.radiance;
+            lamp.emission_two_sided = emission.two_sided;
+            scene_materials.insert(name.clone(), lamp);
+            match *shape {
+                file::AreaShape::Sphere { center, radius } => area_spheres.push(file::SphereSpec {
+                    center,
+                    radius,
+                    material: name,
+                    emission: None,
+                }),
+                file::AreaShape::Quad {
+                    corner,
+                    edge1,
+                    edge2,
+                } => area_quads.push(file::QuadSpec {
+                    corner,
+                    edge1,
+                    edge2,
+                    material: name,
+                    emission: None,
+                }),
+            }
+        }
         let (library, library_named) = match &file.media.file {
             // `base_dir.join("")` is the scene's folder, which would be named without a word
             // about the empty key.
@@ -519,6 +579,17 @@ impl Scene {
                 )))
         };
 
+        // A shape's `emission`: its materials become emitting copies of themselves.
+        let emitting =
+            |table: &mut MaterialTable, id: u32, e: &file::Spanned<file::EmissionSpec>| -> u32 {
+                let mut m = table.materials[id as usize].clone();
+                let line = file.line_of(e.span().start).unwrap_or(0);
+                m.name = format!("{} (emitting, line {line})", m.name);
+                m.emission = e.get_ref().radiance;
+                m.emission_two_sided = e.get_ref().two_sided;
+                let source = table.sources[id as usize].clone();
+                table.add(m, &source)
+            };
         let mut geometries = Vec::new();
         let mut inputs = vec![path.to_path_buf()];
         let mut warnings = Vec::new();
@@ -623,6 +694,20 @@ impl Scene {
                 }
                 NormalMode::Auto => loaded.normals,
             };
+            let material_ids = match &spec.emission {
+                None => material_ids,
+                Some(e) => {
+                    let mut copies: HashMap<u32, u32> = HashMap::new();
+                    material_ids
+                        .iter()
+                        .map(|&id| {
+                            *copies
+                                .entry(id)
+                                .or_insert_with(|| emitting(&mut table, id, e))
+                        })
+                        .collect()
+                }
+            };
             geometries.push(Geometry::Mesh(TriMesh {
                 positions: loaded.positions,
                 normals,
@@ -631,7 +716,7 @@ impl Scene {
                 material_ids,
             }));
         }
-        for s in &file.spheres {
+        for s in file.spheres.iter().chain(&area_spheres) {
             let center = Vec3::from(s.center);
             if !(center.is_finite() && s.radius.is_finite() && s.radius > 0.0) {
                 return Err(err(
@@ -639,14 +724,17 @@ impl Scene {
                 ));
             }
             check_coordinates("sphere", center.abs().max_element() + s.radius).map_err(err)?;
-            let material = lookup(&mut table, &s.material, &[], &no_mtl, path)?;
+            let mut material = lookup(&mut table, &s.material, &[], &no_mtl, path)?;
+            if let Some(e) = &s.emission {
+                material = emitting(&mut table, material, e);
+            }
             geometries.push(Geometry::Sphere(Sphere {
                 center,
                 radius: s.radius,
                 material,
             }));
         }
-        for q in &file.quads {
+        for q in file.quads.iter().chain(&area_quads) {
             let (c, e1, e2) = (
                 Vec3::from(q.corner),
                 Vec3::from(q.edge1),
@@ -667,7 +755,10 @@ impl Scene {
             }
             let positions = vec![c, c + e1, c + e1 + e2, c + e2];
             check_coordinates("quad", largest(&positions)).map_err(err)?;
-            let material = lookup(&mut table, &q.material, &[], &no_mtl, path)?;
+            let mut material = lookup(&mut table, &q.material, &[], &no_mtl, path)?;
+            if let Some(e) = &q.emission {
+                material = emitting(&mut table, material, e);
+            }
             geometries.push(Geometry::Mesh(TriMesh {
                 positions,
                 normals: Vec::new(),
@@ -697,6 +788,7 @@ impl Scene {
             seed: file.render.seed,
             split: file.render.split,
             roulette: file.render.roulette,
+            lights: file.render.lights,
             exposure: f.exposure,
             variance_image: false,
         };
@@ -747,36 +839,131 @@ impl Scene {
                 "media.unit_m must be a positive length in metres".into()
             ));
         }
-        let sun = match &file.sun {
-            None => None,
-            Some(s) => {
-                let (d, e) = (Vec3::from(s.direction), Vec3::from(s.irradiance));
-                if d == Vec3::ZERO {
-                    return Err(err("sun: direction is the zero vector".into()));
-                }
-                if !d.is_finite()
-                    || d.length_squared() == 0.0
-                    || !e.is_finite()
-                    || e.min_element() < 0.0
-                {
-                    return Err(err(
-                        "sun: direction must be non-zero and irradiance non-negative".into(),
-                    ));
-                }
-                Some(Sun {
-                    direction: d.normalize(),
-                    irradiance: e,
-                })
+        // The lights that are not shapes, with what the brightness check says of them.
+        let mut others: Vec<(Light, f32, String)> = Vec::new();
+        if let Some(sun) = &file.sun {
+            let (d, e) = (Vec3::from(sun.direction), Vec3::from(sun.irradiance));
+            if d == Vec3::ZERO {
+                return Err(err("sun: direction is the zero vector".into()));
             }
-        };
+            if !d.is_finite()
+                || d.length_squared() == 0.0
+                || !e.is_finite()
+                || e.min_element() < 0.0
+            {
+                return Err(err(
+                    "sun: direction must be non-zero and irradiance non-negative".into(),
+                ));
+            }
+            others.push((
+                Light::Directional(Directional {
+                    direction: d.normalize(),
+                    irradiance: Emission::rgb(e),
+                    cos_angle: 1.0,
+                    one_minus_cos: 0.0,
+                }),
+                e.max_element(),
+                format!("{}: sun.irradiance {}", path.display(), vec3_text(e)),
+            ));
+        }
+        for light in &file.lights {
+            let line = file.line_of(light.span().start);
+            let at = |msg: String| Error::parse(path, line, msg);
+            let finite = |v: [f32; 3], key: &str| {
+                let v = Vec3::from(v);
+                if v.is_finite() && v.abs().max_element() <= MAX_COORDINATE {
+                    Ok(v)
+                } else {
+                    Err(at(format!(
+                        "light: {key} {} must be finite, within ±{MAX_COORDINATE:e}",
+                        vec3_text(v)
+                    )))
+                }
+            };
+            let (light, amount, key) = match light.get_ref() {
+                file::LightSpec::Point {
+                    position,
+                    intensity,
+                } => (
+                    Light::Point(Point {
+                        position: finite(*position, "position")?,
+                        intensity: *intensity,
+                    }),
+                    intensity,
+                    "intensity",
+                ),
+                file::LightSpec::Spot {
+                    position,
+                    target,
+                    intensity,
+                    cutoff_angle,
+                    beam_width,
+                } => {
+                    let (p, t) = (finite(*position, "position")?, finite(*target, "target")?);
+                    (
+                        Light::Spot(Spot {
+                            position: p,
+                            axis: (t - p).normalize(),
+                            intensity: *intensity,
+                            cutoff: cutoff_angle.to_radians(),
+                            beam: beam_width.to_radians(),
+                        }),
+                        intensity,
+                        "intensity",
+                    )
+                }
+                file::LightSpec::Directional {
+                    direction,
+                    irradiance,
+                    angle,
+                } => {
+                    let d = finite(*direction, "direction")?.normalize();
+                    let half = angle.to_radians();
+                    let one_minus_cos = crate::sampling::one_minus_cos(half.sin().powi(2));
+                    (
+                        Light::Directional(Directional {
+                            direction: d,
+                            irradiance: *irradiance,
+                            cos_angle: half.cos(),
+                            one_minus_cos,
+                        }),
+                        irradiance,
+                        "irradiance",
+                    )
+                }
+                file::LightSpec::Area { .. } | file::LightSpec::Environment { .. } => continue,
+            };
+            others.push((
+                light,
+                amount.rgb.max_element(),
+                format!(
+                    "{}:{}: light {key} {}",
+                    path.display(),
+                    line.unwrap_or(0),
+                    vec3_text(amount.rgb)
+                ),
+            ));
+        }
         let brightest = Brightest::of(
             materials.iter().zip(&sources),
             &environment,
             file,
             path,
             base_dir,
-            sun.as_ref(),
+            others.iter().map(|(_, v, src)| (*v, src.clone())),
         )?;
+        let radius = if bounds.is_empty() {
+            1.0
+        } else {
+            0.5 * (bounds.max - bounds.min).length()
+        };
+        let lights = light_spec::build_lights(
+            &geometries,
+            &materials,
+            &environment,
+            others.into_iter().map(|(l, _, _)| l).collect(),
+            radius,
+        );
         let scene = Scene {
             geometries,
             materials,
@@ -785,7 +972,7 @@ impl Scene {
             environment,
             settings,
             accel: file.render.accel,
-            sun,
+            lights,
             output: f.output.as_ref().map(PathBuf::from),
             unit_m: file.media.unit_m,
             warnings,

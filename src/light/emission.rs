@@ -1,0 +1,155 @@
+//! What a light emits, as a colour in RGB mode and as a spectrum in spectral mode.
+//!
+//! An emission is given either as linear-sRGB (upsampled in spectral mode as every illuminant
+//! is, Smits × D65: white (1, 1, 1) is exactly D65 with unit luminance), or as a blackbody of a
+//! temperature and a luminance (Planck's law per wavelength in spectral mode; its linear sRGB in
+//! RGB mode, computed once).
+
+use crate::spectrum::{luminance, spectrum_to_xyz, xyz_to_linear_srgb, Colour};
+use glam::{Vec3, Vec4};
+
+/// Planck's constant times the speed of light, h·c, in J·m.
+const HC: f64 = 6.626_070_15e-34 * 299_792_458.0;
+/// Boltzmann's constant k_B in J/K.
+const K_B: f64 = 1.380_649e-23;
+
+/// The temperatures a blackbody emission may have, in kelvin (a candle is 1850 K, the sun's
+/// surface 5772 K, the hottest stars 50 000 K).
+pub const BLACKBODY_KELVIN: std::ops::RangeInclusive<f32> = 100.0..=100_000.0;
+
+/// Planck's law up to a constant factor: B(λ, T) ∝ λ⁻⁵ / (exp(hc / (λ k_B T)) − 1), with λ in
+/// nm (the constant 2hc² cancels in the normalisation to a luminance).
+#[inline]
+pub fn planck(lambda_nm: f32, kelvin: f32) -> f32 {
+    let l = lambda_nm as f64 * 1e-9;
+    let x = HC / (l * K_B * kelvin as f64);
+    // λ in µm for the power, so that the value stays within f32 at every temperature.
+    let l_um = lambda_nm as f64 * 1e-3;
+    (1.0 / (l_um.powi(5) * x.exp_m1())) as f32
+}
+
+/// A light's emission: radiance (area lights, environments), intensity (point and spot
+/// lights) or irradiance (directional lights), per the light.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Emission {
+    /// Linear sRGB: the value in RGB mode, and the spectrum's colour.
+    pub rgb: Vec3,
+    /// Blackbody temperature in kelvin; 0 for RGB emission.
+    kelvin: f32,
+    /// A blackbody's factor from [`planck`] to the emission: its luminance / Y(planck).
+    scale: f32,
+}
+
+impl Emission {
+    /// No emission.
+    pub const BLACK: Emission = Emission {
+        rgb: Vec3::ZERO,
+        kelvin: 0.0,
+        scale: 0.0,
+    };
+
+    /// Emission of linear-sRGB colour `rgb`.
+    pub const fn rgb(rgb: Vec3) -> Emission {
+        Emission {
+            rgb,
+            kelvin: 0.0,
+            scale: 0.0,
+        }
+    }
+
+    /// A blackbody at `kelvin` (within [`BLACKBODY_KELVIN`]) with luminance (CIE Y)
+    /// `luminance`.
+    pub fn blackbody(kelvin: f32, luminance: f32) -> Emission {
+        let xyz = spectrum_to_xyz(|l| planck(l, kelvin));
+        let scale = luminance / xyz.y;
+        Emission {
+            rgb: xyz_to_linear_srgb(xyz * scale),
+            kelvin,
+            scale,
+        }
+    }
+
+    /// The emission times `f` (≥ 0).
+    #[inline]
+    pub fn scaled(self, f: f32) -> Emission {
+        Emission {
+            rgb: self.rgb * f,
+            kelvin: self.kelvin,
+            scale: self.scale * f,
+        }
+    }
+
+    /// Whether it emits nothing.
+    #[inline]
+    pub fn is_black(&self) -> bool {
+        self.rgb == Vec3::ZERO && self.scale == 0.0
+    }
+
+    /// Its luminance (CIE Y), what the light chooser weighs lights by.
+    pub fn luminance(&self) -> f32 {
+        luminance(self.rgb).max(0.0)
+    }
+
+    /// Its blackbody temperature, if it is one.
+    pub fn kelvin(&self) -> Option<f32> {
+        (self.kelvin > 0.0).then_some(self.kelvin)
+    }
+
+    /// The emission at the path's lanes: RGB as it is in RGB mode; in spectral mode the
+    /// upsampled illuminant, or Planck's law at the lanes' wavelengths.
+    #[inline]
+    pub fn lanes(&self, colour: &Colour) -> Vec4 {
+        match colour {
+            Colour::Spectral(_, s) if self.kelvin > 0.0 => {
+                let l = s.lambda().to_array();
+                Vec4::from_array(l.map(|l| planck(l, self.kelvin))) * self.scale
+            }
+            _ => colour.illuminant(self.rgb),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Wien's displacement law: the spectral radiance peaks at b / T, b = 2.897771955 mm·K.
+    #[test]
+    fn planck_peaks_where_wien_says() {
+        for kelvin in [4000.0f32, 5000.0, 6000.0, 7000.0] {
+            let peak = (300..1000)
+                .map(|l| l as f32)
+                .max_by(|a, b| planck(*a, kelvin).total_cmp(&planck(*b, kelvin)))
+                .unwrap();
+            let wien = 2.897_771_955e6 / kelvin;
+            assert!(
+                (peak - wien).abs() <= 1.0,
+                "{kelvin} K: peak {peak}, Wien {wien}"
+            );
+        }
+    }
+
+    /// A blackbody's luminance is what it was given; a 6504 K one is nearly D65's white, a
+    /// 2700 K one is reddish.
+    #[test]
+    fn blackbody_has_its_luminance_and_colour() {
+        let b = Emission::blackbody(6504.0, 3.0);
+        assert!((luminance(b.rgb) - 3.0).abs() < 1e-3, "{}", b.rgb);
+        let c = b.rgb / 3.0;
+        assert!((c - Vec3::ONE).abs().max_element() < 0.08, "{c}");
+        let warm = Emission::blackbody(2700.0, 1.0).rgb;
+        assert!(warm.x > warm.y && warm.y > warm.z, "{warm}");
+        // Its spectrum at the knots agrees with its RGB: the expected linear sRGB of the
+        // lanes over the wavelengths is the blackbody's colour.
+        let table = crate::spectrum::LaneTable::get();
+        let n = 20_000;
+        let mut sum = Vec3::ZERO;
+        for i in 0..n {
+            let s = crate::spectrum::LaneSample::new((i as f32 + 0.5) / n as f32);
+            let lanes = Emission::blackbody(2700.0, 1.0).lanes(&Colour::Spectral(table, s));
+            sum += table.to_linear_srgb(&s, lanes, false);
+        }
+        let mean = sum / n as f32;
+        assert!((mean - warm).abs().max_element() < 0.01, "{mean} vs {warm}");
+    }
+}
