@@ -385,6 +385,9 @@ fn collect_prims(shapes: &[Shape<'_>]) -> crate::Result<Vec<Prim>> {
     Ok(prims)
 }
 
+/// obvhs traverses one ray at a time (it has no packets), so the batch methods
+/// (`intersect_many`, `occluded_many`, ...) keep their defaults: a batch of its own would only
+/// loop over the single-ray queries as they do.
 impl Traverse for BvhAccel {
     fn intersect(&self, ray: &Ray) -> Option<Hit> {
         self.closest(ray)

@@ -119,7 +119,7 @@ pub enum Shape<'a> {
     Sphere { center: Vec3, radius: f32 },
 }
 
-/// One traversal backend: closest hit and any hit for single rays.
+/// One traversal backend: closest hit and any hit, for single rays and for batches.
 ///
 /// Implementations are immutable once built and shared by all render threads.
 pub trait Traverse: Sync {
@@ -141,6 +141,16 @@ pub trait Traverse: Sync {
     /// [`coherent`]'s test. The default is [`intersect_many`](Self::intersect_many).
     fn intersect_coherent(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
         self.intersect_many(rays, hits)
+    }
+    /// [`occluded`](Self::occluded) for a batch of rays (a wave's shadow rays), into
+    /// `occluded[i]` for `rays[i]`. As with [`intersect_many`](Self::intersect_many), backends
+    /// with packet traversal trace the batch's [`coherent`] runs as packets: the shadow rays
+    /// of a wave's first hits, all aimed at one light, travel alike. The default traces the
+    /// rays one by one.
+    fn occluded_many(&self, rays: &[Ray], occluded: &mut [bool]) {
+        for (ray, out) in rays.iter().zip(occluded.iter_mut()) {
+            *out = self.occluded(ray);
+        }
     }
     /// A short human-readable name ("embree", "bvh").
     fn name(&self) -> &'static str;
@@ -211,6 +221,12 @@ impl Accel {
     /// Whether anything is hit, dispatched per call (see [`Accel::intersect`]).
     pub fn occluded(&self, ray: &Ray) -> bool {
         crate::with_traverse!(self, t => t.occluded(ray))
+    }
+
+    /// Whether anything is hit, for each of a batch of rays, dispatched per call (see
+    /// [`Accel::intersect`]).
+    pub fn occluded_many(&self, rays: &[Ray], occluded: &mut [bool]) {
+        crate::with_traverse!(self, t => t.occluded_many(rays, occluded))
     }
 
     /// The backend's name.
