@@ -42,8 +42,9 @@ pub struct Options {
     /// intersector is already consistent on shared edges in practice.
     pub robust: bool,
     pub quality: BuildQuality,
-    /// Preferred packet width for [`Traverse::intersect_many`]; if the Embree library was built
-    /// without it, the next smaller supported width (or single rays) is used.
+    /// Preferred packet width for [`Traverse::intersect_many`] and
+    /// [`Traverse::occluded_many`]; if the Embree library was built without it, the next
+    /// smaller supported width (or single rays) is used.
     pub packet: PacketSize,
 }
 
@@ -76,7 +77,8 @@ pub struct EmbreeAccel {
     _device: Device,
     /// `sphere[geom_id]`: whether that geometry is a sphere (whose hits carry no barycentrics).
     sphere: Box<[bool]>,
-    /// The packet width used by `intersect_many`; `None` if the library has no packet support.
+    /// The packet width used by `intersect_many` and `occluded_many`; `None` if the library
+    /// has no packet support.
     packet: Option<PacketSize>,
 }
 
@@ -118,7 +120,13 @@ impl EmbreeAccel {
         query::intersect_chunks(&self.scene, packet, rays, hits, &self.sphere, |_| true);
     }
 
-    /// The packet width `intersect_many` uses, if any.
+    /// Like [`Traverse::occluded_many`] with a chosen packet width, and packets throughout as
+    /// in [`intersect_many_with`](Self::intersect_many_with) (for measurements).
+    pub fn occluded_many_with(&self, packet: PacketSize, rays: &[Ray], occluded: &mut [bool]) {
+        query::occluded_chunks(&self.scene, packet, rays, occluded, |_| true);
+    }
+
+    /// The packet width `intersect_many` and `occluded_many` use, if any.
     pub fn packet_size(&self) -> Option<PacketSize> {
         self.packet
     }
@@ -150,6 +158,18 @@ impl Traverse for EmbreeAccel {
             &self.sphere,
             super::coherent,
         );
+    }
+
+    /// As [`intersect_many`](Self::intersect_many): packets where the rays are
+    /// [`coherent`](super::coherent), single rays elsewhere.
+    fn occluded_many(&self, rays: &[Ray], occluded: &mut [bool]) {
+        let Some(packet) = self.packet else {
+            for (ray, out) in rays.iter().zip(occluded.iter_mut()) {
+                *out = self.occluded(ray);
+            }
+            return;
+        };
+        query::occluded_chunks(&self.scene, packet, rays, occluded, super::coherent);
     }
 
     /// Packets of [`packet_size`](Self::packet_size) throughout (a last chunk of fewer than

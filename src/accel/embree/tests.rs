@@ -264,10 +264,8 @@ fn occluded_by_the_nearest_or_any_shape() {
     assert!(!accel.occluded(&Ray::segment(Vec3::new(0.2, 0.2, -1.0), -Vec3::Z, 0.0, 1.0)));
 }
 
-#[test]
-fn packets_match_single_rays() {
-    let mut rng = Rng(0x5eed);
-    // 100 small random triangles in [-1, 1]^3.
+/// 100 small random triangles in [-1, 1]^3 and a sphere among them.
+fn cloud(rng: &mut Rng) -> EmbreeAccel {
     let positions: Vec<Vec3> = (0..100)
         .flat_map(|_| {
             let c = rng.vec3() * 2.0 - 1.0;
@@ -285,7 +283,13 @@ fn packets_match_single_rays() {
             radius: 0.3,
         },
     ];
-    let accel = EmbreeAccel::build(&shapes).unwrap();
+    EmbreeAccel::build(&shapes).unwrap()
+}
+
+#[test]
+fn packets_match_single_rays() {
+    let mut rng = Rng(0x5eed);
+    let accel = cloud(&mut rng);
     // 501 rays: every packet width ends with a partly filled packet. Coherent rays from a
     // point and incoherent ones with random origins and segments.
     let eye = Vec3::new(0.0, 0.0, -3.0);
@@ -346,6 +350,78 @@ fn packets_match_single_rays() {
     let mut few = vec![None; 3];
     accel.intersect_coherent(&rays[..3], &mut few);
     agrees("intersect_coherent, 3 rays", &few);
+}
+
+/// Occlusion packets of every width answer as single rays do, and so does `occluded_many`:
+/// for cones of rays of every count from 1 to 40 (every partial packet of every width), for
+/// segments of them that end just before or just after the first hit or start past it, and
+/// for scattered rays.
+#[test]
+fn occlusion_packets_match_single_rays() {
+    let mut rng = Rng(0x0cc1);
+    let accel = cloud(&mut rng);
+    let eye = Vec3::new(0.1, 0.2, -3.0);
+    let flat = Vec3::new(1.0, 1.0, 0.0);
+    let mut batches: Vec<Vec<Ray>> = (1..=40)
+        .map(|n| {
+            let target = (rng.vec3() * 3.0 - 1.5) * flat;
+            (0..n)
+                .map(|_| Ray::new(eye, target + (rng.vec3() - 0.5) * 0.4 * flat - eye))
+                .collect()
+        })
+        .collect();
+    let segments: Vec<Vec<Ray>> = batches[20..]
+        .iter()
+        .map(|cone| {
+            let seg = |r: &Ray, tnear, tfar| Ray::segment(r.origin, r.dir, tnear, tfar);
+            cone.iter()
+                .filter_map(|r| Some((r, accel.intersect(r)?.t)))
+                .flat_map(|(r, t)| {
+                    let (before, after) = (t * (1.0 - 1e-3), t * (1.0 + 1e-3));
+                    [
+                        seg(r, 0.0, before),
+                        seg(r, 0.0, after),
+                        seg(r, before, after),
+                        seg(r, after, f32::INFINITY),
+                    ]
+                })
+                .collect()
+        })
+        .collect();
+    assert!(segments.iter().any(|s| s.len() > 16), "too few hits");
+    batches.extend(segments);
+    for n in [1, 5, 16, 37] {
+        batches.push(
+            (0..n)
+                .map(|_| {
+                    let (o, d) = (rng.vec3() * 4.0 - 2.0, rng.vec3() - 0.5);
+                    Ray::segment(o, d, rng.f32(), 1.0 + 5.0 * rng.f32())
+                })
+                .collect(),
+        );
+    }
+    let (mut rays, mut occluded) = (0, 0);
+    for batch in &batches {
+        let single: Vec<bool> = batch.iter().map(|r| accel.occluded(r)).collect();
+        // From answers that are all wrong, so that a ray left unanswered shows.
+        let check = |what: &str, run: &dyn Fn(&mut [bool])| {
+            let mut got: Vec<bool> = single.iter().map(|o| !o).collect();
+            run(&mut got);
+            assert_eq!(got, single, "{what}, {} rays: {batch:?}", batch.len());
+        };
+        for size in [PacketSize::X4, PacketSize::X8, PacketSize::X16] {
+            check(&format!("{size:?}"), &|out| {
+                accel.occluded_many_with(size, batch, out)
+            });
+        }
+        check("occluded_many", &|out| accel.occluded_many(batch, out));
+        rays += batch.len();
+        occluded += single.iter().filter(|&&o| o).count();
+    }
+    assert!(
+        occluded > rays / 5 && occluded < rays * 4 / 5,
+        "{occluded} of {rays} rays occluded: they should both hit and miss"
+    );
 }
 
 #[test]
