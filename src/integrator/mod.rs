@@ -916,9 +916,13 @@ impl<T: Traverse> Context<'_, T> {
         batch.occluded.resize(n, false);
         self.accel
             .occluded_many(&batch.shadow_rays, &mut batch.occluded);
+        let spectral = !batch.direct.is_empty();
         for (s, &blocked) in batch.shadows.iter().zip(&batch.occluded) {
             if !blocked {
                 batch.radiance[s.path as usize] += s.radiance;
+                if spectral {
+                    batch.direct[s.path as usize] += s.srgb;
+                }
             }
         }
         batch.shadows.clear();

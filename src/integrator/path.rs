@@ -446,11 +446,14 @@ pub struct WaveOut<'a> {
 
 /// A light sample of path `path`: `radiance` (lanes, with the path's throughput, the BSDF,
 /// the light's density and the MIS weight) is added to the path's radiance if its shadow ray
-/// is unoccluded.
+/// is unoccluded. In spectral mode a sample whose weight is the same at every wavelength and
+/// whose light is RGB brings its colour's expectation over the wavelengths instead, in
+/// `srgb` (as an escape does: the same mean without the wavelengths' colour noise).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Shadow {
     pub path: u32,
     pub radiance: Vec4,
+    pub srgb: Vec3,
 }
 
 /// A ray of path `path` that escaped to the environment with throughput `weight` (the active
@@ -805,7 +808,8 @@ impl<'a, 'm> PathTracer<'a, 'm> {
                 let len = ray.dir.length();
                 let (wi, distance) = (ray.dir / len, h.t * len);
                 let env = &self.scene.environment;
-                let p_light = lights.pmf(i) * lights.get(i).pdf_li(env, ray.origin, wi, distance);
+                let pmf = lights.chooser(true).pmf(i);
+                let p_light = pmf * lights.get(i).pdf_li(env, ray.origin, wi, distance);
                 power_heuristic(seg.pdf, p_light)
             }
         }
@@ -819,6 +823,7 @@ impl<'a, 'm> PathTracer<'a, 'm> {
         let lights = &self.scene.lights;
         let mut weight = seg.weight * self.paths.active[k];
         let strategy = self.scene.settings.lights;
+        let mis_chooser = strategy == LightSampling::Mis;
         let mis = |pdf_light: f32| match strategy {
             _ if seg.pdf == 0.0 => 1.0,
             LightSampling::Bsdf => 1.0,
@@ -832,7 +837,7 @@ impl<'a, 'm> PathTracer<'a, 'm> {
                     continue;
                 };
                 if d.contains(dir) {
-                    let w = mis(lights.pmf(i) * d.pdf_li(dir));
+                    let w = mis(lights.chooser(mis_chooser).pmf(i) * d.pdf_li(dir));
                     let colour = match self.lane_table {
                         None => Colour::Rgb,
                         Some(table) => Colour::Spectral(table, self.paths.samples[k]),
@@ -843,7 +848,12 @@ impl<'a, 'm> PathTracer<'a, 'm> {
         }
         if let Some(env) = lights.environment() {
             if seg.pdf > 0.0 {
-                let pdf = lights.pmf(env) * self.scene.environment.pdf(ray.dir.normalize());
+                let pmf = lights.chooser(mis_chooser).pmf(env);
+                let pdf = if pmf > 0.0 {
+                    pmf * self.scene.environment.pdf(ray.dir.normalize())
+                } else {
+                    0.0
+                };
                 weight *= mis(pdf);
                 if weight == Vec4::ZERO {
                     return;
@@ -863,17 +873,18 @@ impl<'a, 'm> PathTracer<'a, 'm> {
     /// with its shadow ray for the wave's shadow pass.
     fn sample_light(&mut self, bsdf: &SurfaceBsdf, frame: &Frame, wo: Vec3, next: &Next) {
         let lights = &self.scene.lights;
-        if lights.is_empty() {
+        let strategy = self.scene.settings.lights;
+        let chooser = lights.chooser(strategy == LightSampling::Mis);
+        if chooser.is_empty() {
             return;
         }
         let u = self.rng().uniform();
         let (u1, u2) = self.rng().uniform2();
-        let Some((i, pmf)) = lights.choose(u) else {
+        let Some((i, pmf)) = chooser.choose(u) else {
             return;
         };
         let light = lights.get(i);
         let delta = light.is_delta();
-        let strategy = self.scene.settings.lights;
         if strategy == LightSampling::Bsdf && !delta {
             return;
         }
@@ -914,8 +925,20 @@ impl<'a, 'm> PathTracer<'a, 'm> {
                     .map(|s| optics::beer_lambert(s as f64, ls.distance as f64) as f32),
             );
         }
-        let radiance = next.at.beta * w * ls.emission.lanes(&self.colour) * self.active;
-        if radiance == Vec4::ZERO || !radiance.is_finite() {
+        let w = next.at.beta * w * self.active;
+        let (radiance, srgb) = match self.colour {
+            Colour::Spectral(table, _)
+                if w == Vec4::splat(w.x) && ls.emission.kelvin().is_none() =>
+            {
+                let srgb = table.expected_illuminant_srgb(ls.emission.rgb) * w.x;
+                (Vec4::ZERO, srgb)
+            }
+            _ => (w * ls.emission.lanes(&self.colour), Vec3::ZERO),
+        };
+        if (radiance == Vec4::ZERO && srgb == Vec3::ZERO)
+            || !radiance.is_finite()
+            || !srgb.is_finite()
+        {
             return;
         }
         let mut shadow = spawn(next.p, next.ng, ls.wi, self.offset_floor);
@@ -925,6 +948,7 @@ impl<'a, 'm> PathTracer<'a, 'm> {
         self.out.shadows.push(Shadow {
             path: self.path,
             radiance,
+            srgb,
         });
         self.out.shadow_rays.push(shadow);
     }

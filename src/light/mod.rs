@@ -122,13 +122,83 @@ impl Light {
 /// No light (in [`Lights::of_primitive`]'s tables).
 const NO_LIGHT: u32 = u32::MAX;
 
-/// The scene's lights, the chooser over them, and which light each emitting primitive is.
+/// The light chooser: each light with probability proportional to its power.
 #[derive(Debug, Clone, Default)]
-pub struct Lights {
-    lights: Vec<Light>,
+pub struct Chooser {
     /// Per light, its probability of being chosen, and the running sums (n + 1 entries, 0 … 1).
     pmf: Vec<f32>,
     cdf: Vec<f32>,
+}
+
+impl Chooser {
+    /// A chooser for lights of powers `powers` (those of zero, negative or non-finite power
+    /// are never chosen).
+    pub fn new(powers: &[f32]) -> Chooser {
+        let power = |p: f32| {
+            if p.is_finite() {
+                p.max(0.0) as f64
+            } else {
+                0.0
+            }
+        };
+        let total: f64 = powers.iter().map(|&p| power(p)).sum();
+        let mut pmf = Vec::with_capacity(powers.len());
+        let mut cdf = Vec::with_capacity(powers.len() + 1);
+        let mut sum = 0.0f64;
+        cdf.push(0.0);
+        for &p in powers {
+            let p = if total > 0.0 { power(p) / total } else { 0.0 };
+            pmf.push(p as f32);
+            sum += p;
+            cdf.push(sum as f32);
+        }
+        if let Some(last) = cdf.last_mut() {
+            if total > 0.0 {
+                *last = 1.0;
+            }
+        }
+        Chooser { pmf, cdf }
+    }
+
+    /// Whether no light can be chosen.
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.cdf.last().is_none_or(|&c| c <= 0.0)
+    }
+
+    /// A light chosen with probability proportional to its power from `u` in [0, 1), and that
+    /// probability; `None` if no light has power.
+    #[inline]
+    pub fn choose(&self, u: f32) -> Option<(u32, f32)> {
+        if self.is_empty() {
+            return None;
+        }
+        let n = self.pmf.len();
+        // The first light whose running sum exceeds u, skipping lights of probability 0.
+        let i = self.cdf[1..].partition_point(|&c| c <= u).min(n - 1);
+        let i = (i..n)
+            .find(|&j| self.pmf[j] > 0.0)
+            .or_else(|| (0..i).rev().find(|&j| self.pmf[j] > 0.0))?;
+        Some((i as u32, self.pmf[i]))
+    }
+
+    /// The probability with which [`choose`](Self::choose) picks light `i`.
+    #[inline]
+    pub fn pmf(&self, i: u32) -> f32 {
+        self.pmf[i as usize]
+    }
+}
+
+/// The scene's lights, the choosers over them, and which light each emitting primitive is.
+#[derive(Debug, Clone, Default)]
+pub struct Lights {
+    lights: Vec<Light>,
+    /// The chooser over every light, and the one for multiple importance sampling: without a
+    /// constant environment, which BSDF sampling alone finds best (its radiance is the same
+    /// in every direction, so a cosine-weighted BSDF sample has no variance from it; a light
+    /// sample, uniform on the sphere, adds some).
+    all: Chooser,
+    mis: Chooser,
     /// Per geometry: the light of each of its primitives ([`NO_LIGHT`] where it emits
     /// nothing); empty for a geometry that emits nothing.
     of_primitive: Vec<Vec<u32>>,
@@ -141,52 +211,55 @@ pub struct Lights {
 impl Lights {
     /// The lights `lights`, each chosen with probability proportional to its `power`; the
     /// primitive `p` of geometry `g` is light `of_primitive[g][p]` (an empty row for a
-    /// geometry without emitters, [`u32::MAX`] for a primitive that emits nothing). Lights
-    /// of zero power are never chosen.
-    pub fn new(lights: Vec<Light>, powers: &[f32], of_primitive: Vec<Vec<u32>>) -> Lights {
+    /// geometry without emitters, [`u32::MAX`] for a primitive that emits nothing).
+    /// `constant_environment`: the environment light is a constant background (left out of
+    /// the MIS chooser).
+    pub fn new(
+        lights: Vec<Light>,
+        powers: &[f32],
+        of_primitive: Vec<Vec<u32>>,
+        constant_environment: bool,
+    ) -> Lights {
         assert_eq!(lights.len(), powers.len());
-        let total: f64 = powers.iter().map(|&p| p.max(0.0) as f64).sum();
-        let mut pmf = Vec::with_capacity(lights.len());
-        let mut cdf = Vec::with_capacity(lights.len() + 1);
-        let mut sum = 0.0f64;
-        cdf.push(0.0);
-        for &p in powers {
-            let p = if total > 0.0 && p.is_finite() {
-                p.max(0.0) as f64 / total
-            } else {
-                0.0
-            };
-            pmf.push(p as f32);
-            sum += p;
-            cdf.push(sum as f32);
-        }
-        if let Some(last) = cdf.last_mut() {
-            if total > 0.0 {
-                *last = 1.0;
-            }
-        }
+        let all = Chooser::new(powers);
+        let mis_powers: Vec<f32> = lights
+            .iter()
+            .zip(powers)
+            .map(|(l, &p)| {
+                if constant_environment && matches!(l, Light::Environment) {
+                    0.0
+                } else {
+                    p
+                }
+            })
+            .collect();
+        let mis = Chooser::new(&mis_powers);
         let environment = lights
             .iter()
             .position(|l| matches!(l, Light::Environment))
             .map(|i| i as u32)
-            .filter(|&i| pmf[i as usize] > 0.0);
+            .filter(|&i| all.pmf(i) > 0.0);
         let discs = (0..lights.len() as u32)
             .filter(|&i| matches!(&lights[i as usize], Light::Directional(d) if !d.is_delta()))
             .collect();
         Lights {
             lights,
-            pmf,
-            cdf,
+            all,
+            mis,
             of_primitive,
             environment,
             discs,
         }
     }
 
-    /// Whether there is a light to sample.
+    /// The chooser for multiple importance sampling (`mis`) or for light sampling alone.
     #[inline]
-    pub fn is_empty(&self) -> bool {
-        self.cdf.last().is_none_or(|&c| c <= 0.0)
+    pub fn chooser(&self, mis: bool) -> &Chooser {
+        if mis {
+            &self.mis
+        } else {
+            &self.all
+        }
     }
 
     /// Every light.
@@ -198,29 +271,6 @@ impl Lights {
     #[inline]
     pub fn get(&self, i: u32) -> &Light {
         &self.lights[i as usize]
-    }
-
-    /// A light chosen with probability proportional to its power from `u` in [0, 1), and that
-    /// probability; `None` if no light has power.
-    #[inline]
-    pub fn choose(&self, u: f32) -> Option<(u32, f32)> {
-        if self.is_empty() {
-            return None;
-        }
-        // The first light whose running sum exceeds u (skipping lights of probability 0).
-        let i = self.cdf[1..]
-            .partition_point(|&c| c <= u)
-            .min(self.lights.len() - 1);
-        let i = (i..self.lights.len())
-            .find(|&j| self.pmf[j] > 0.0)
-            .or_else(|| (0..i).rev().find(|&j| self.pmf[j] > 0.0))?;
-        Some((i as u32, self.pmf[i]))
-    }
-
-    /// The probability with which [`choose`](Self::choose) picks light `i`.
-    #[inline]
-    pub fn pmf(&self, i: u32) -> f32 {
-        self.pmf[i as usize]
     }
 
     /// The light that primitive `prim` of geometry `geom` is, if it emits.

@@ -6,7 +6,8 @@ use super::*;
 fn chooser_picks_lights_in_proportion_to_their_power() {
     let powers = [3.0f32, 0.0, 1.0, 6.0, 0.5, 0.0];
     let lights = vec![Light::Environment; powers.len()];
-    let set = Lights::new(lights, &powers, Vec::new());
+    let set = Lights::new(lights, &powers, Vec::new(), false);
+    let set = set.chooser(false);
     let total: f32 = powers.iter().sum();
     for (i, p) in powers.iter().enumerate() {
         assert!((set.pmf(i as u32) - p / total).abs() < 1e-6);
@@ -40,7 +41,11 @@ fn chooser_picks_lights_in_proportion_to_their_power() {
 
 #[test]
 fn no_power_means_no_choice() {
-    let set = Lights::new(vec![Light::Environment], &[0.0], Vec::new());
-    assert!(set.is_empty() && set.choose(0.5).is_none() && set.environment().is_none());
-    assert!(Lights::default().choose(0.3).is_none());
+    let set = Lights::new(vec![Light::Environment], &[0.0], Vec::new(), false);
+    assert!(set.chooser(false).is_empty() && set.chooser(false).choose(0.5).is_none());
+    assert!(set.environment().is_none());
+    assert!(Lights::default().chooser(true).choose(0.3).is_none());
+    // A constant environment is left to BSDF sampling under MIS, not under light sampling.
+    let set = Lights::new(vec![Light::Environment], &[1.0], Vec::new(), true);
+    assert!(set.chooser(true).is_empty() && set.chooser(false).pmf(0) == 1.0);
 }

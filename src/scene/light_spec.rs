@@ -461,5 +461,6 @@ pub(crate) fn build_lights(
         .iter()
         .map(|l| l.power(scene_radius, env_luminance))
         .collect();
-    Lights::new(lights, &powers, of_primitive)
+    let constant = matches!(environment, crate::environment::Environment::Constant(_));
+    Lights::new(lights, &powers, of_primitive, constant)
 }
