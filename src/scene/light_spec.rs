@@ -326,7 +326,7 @@ impl TryFrom<LightFields> for LightSpec {
                 }
                 let angle = match f.angle {
                     None => 0.0,
-                    Some(a) if a == 0.0 => 0.0,
+                    Some(0.0) => 0.0,
                     Some(a) => angle_in(a, "angle", 90.0)?,
                 };
                 LightSpec::Directional {
