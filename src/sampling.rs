@@ -5,12 +5,16 @@ use glam::{Vec2, Vec3};
 
 const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
 
-/// A piecewise-constant density on [0, 1] with `n` equal cells.
+/// A piecewise-constant density on [0, 1] with `n` equal cells, sampled by Walker's alias
+/// method: a cell is chosen in O(1) with at most two table reads (where a binary search of the
+/// CDF reads about log₂ n entries far apart — the cache misses that dominate sampling a large
+/// environment map), and the position within it from the rest of the same uniform number.
 #[derive(Debug, Clone)]
 pub struct Distribution1D {
     func: Vec<f32>,
-    /// n + 1 entries, 0 … 1.
-    cdf: Vec<f32>,
+    /// Per cell: the probability of keeping it when it is drawn uniformly, and the cell taken
+    /// otherwise.
+    alias: Vec<(f32, u32)>,
     /// ∫₀¹ of the (unnormalised) function.
     integral: f64,
 }
@@ -20,22 +24,13 @@ impl Distribution1D {
     /// density.
     pub fn new(func: &[f32]) -> Self {
         let n = func.len();
-        let mut running = Vec::with_capacity(n + 1);
-        let mut acc = 0.0f64;
-        running.push(0.0);
-        for &f in func {
-            acc += f.max(0.0) as f64 / n as f64;
-            running.push(acc);
-        }
-        let cdf = if acc > 0.0 {
-            running.iter().map(|&c| (c / acc) as f32).collect()
-        } else {
-            (0..=n).map(|i| i as f32 / n as f32).collect()
-        };
+        let weights: Vec<f64> = func.iter().map(|&f| f.max(0.0) as f64).collect();
+        let sum: f64 = weights.iter().sum();
+        let integral = sum / n as f64;
         Distribution1D {
             func: func.to_vec(),
-            cdf,
-            integral: acc,
+            alias: alias_table(&weights, sum),
+            integral,
         }
     }
 
@@ -62,27 +57,75 @@ impl Distribution1D {
         }
     }
 
-    /// Inverts the CDF: (x ∈ [0, 1), cell index) for u ∈ [0, 1).
+    /// (x ∈ [0, 1), cell index) for u ∈ [0, 1): a cell drawn with probability proportional to
+    /// its value (u·n picks a cell uniformly, its fraction keeps it or takes its alias), x
+    /// uniform within it (the fraction left, rescaled).
+    #[inline]
     pub fn sample(&self, u: f32) -> (f32, usize) {
-        let u = u.clamp(0.0, ONE_MINUS_EPSILON);
-        let i = (self.cdf.partition_point(|&c| c <= u) - 1).min(self.cells() - 1);
-        let width = self.cdf[i + 1] - self.cdf[i];
-        let du = if width > 0.0 {
-            ((u - self.cdf[i]) / width).clamp(0.0, 1.0)
+        let n = self.cells();
+        let x = u.clamp(0.0, ONE_MINUS_EPSILON) * n as f32;
+        let i = (x as usize).min(n - 1);
+        let frac = (x - i as f32).clamp(0.0, ONE_MINUS_EPSILON);
+        let (keep, other) = self.alias[i];
+        let (cell, within) = if frac < keep {
+            (i, frac / keep)
         } else {
-            0.0
+            (other as usize, (frac - keep) / (1.0 - keep))
         };
-        let x = ((i as f32 + du) / self.cells() as f32).min(ONE_MINUS_EPSILON);
-        (x, i)
+        let x = ((cell as f32 + within.clamp(0.0, ONE_MINUS_EPSILON)) / n as f32)
+            .min(ONE_MINUS_EPSILON);
+        (x, cell)
+    }
+
+    /// Density of cell `i` (as [`pdf`](Self::pdf) at a point inside it).
+    #[inline]
+    pub fn cell_pdf(&self, i: usize) -> f32 {
+        if self.integral > 0.0 {
+            (self.func[i] as f64 / self.integral) as f32
+        } else {
+            1.0
+        }
     }
 }
 
+/// Walker's alias table (Vose's construction) for cells of weights `w` summing to `sum`:
+/// per cell the probability of keeping it and its alias. Every cell's share, n·w/sum, is
+/// its own probability plus what the cells whose alias it is give it. All-zero weights give
+/// the uniform table.
+fn alias_table(w: &[f64], sum: f64) -> Vec<(f32, u32)> {
+    let n = w.len();
+    if !(sum > 0.0 && sum.is_finite()) {
+        return (0..n as u32).map(|i| (1.0, i)).collect();
+    }
+    let mut share: Vec<f64> = w.iter().map(|&x| x * n as f64 / sum).collect();
+    let mut table: Vec<(f32, u32)> = (0..n as u32).map(|i| (1.0, i)).collect();
+    let (mut small, mut large): (Vec<usize>, Vec<usize>) = (0..n).partition(|&i| share[i] < 1.0);
+    while let (Some(&s), Some(&l)) = (small.last(), large.last()) {
+        small.pop();
+        table[s] = (share[s] as f32, l as u32);
+        share[l] -= 1.0 - share[s];
+        if share[l] < 1.0 {
+            large.pop();
+            small.push(l);
+        }
+    }
+    // What is left has a share of 1 up to rounding: kept always.
+    for i in small.into_iter().chain(large) {
+        table[i] = (1.0, i as u32);
+    }
+    table
+}
+
 /// A piecewise-constant density on [0, 1]² over a `width × height` grid (row-major, row 0
-/// at v = 0): a marginal over rows and a conditional per row.
+/// at v = 0): a marginal over rows and a conditional per row, and the density of each cell in
+/// one flat table (a lookup is one read, as the MIS weights of escaping paths need it at
+/// random directions).
 #[derive(Debug, Clone)]
 pub struct Distribution2D {
     conditional: Vec<Distribution1D>,
     marginal: Distribution1D,
+    density: Vec<f32>,
+    width: usize,
 }
 
 impl Distribution2D {
@@ -93,9 +136,20 @@ impl Distribution2D {
             .map(Distribution1D::new)
             .collect();
         let row_integrals: Vec<f32> = conditional.iter().map(|c| c.integral() as f32).collect();
+        let marginal = Distribution1D::new(&row_integrals);
+        let density = conditional
+            .iter()
+            .enumerate()
+            .flat_map(|(j, row)| {
+                let m = marginal.cell_pdf(j);
+                (0..row.cells()).map(move |i| m * row.cell_pdf(i))
+            })
+            .collect();
         Distribution2D {
-            marginal: Distribution1D::new(&row_integrals),
+            marginal,
             conditional,
+            density,
+            width,
         }
     }
 
@@ -105,6 +159,7 @@ impl Distribution2D {
     }
 
     /// (u, v) ∈ [0, 1)² from two uniform numbers: u1 picks the column, u2 the row.
+    #[inline]
     pub fn sample(&self, u1: f32, u2: f32) -> Vec2 {
         let (v, row) = self.marginal.sample(u2);
         let (u, _) = self.conditional[row].sample(u1);
@@ -112,9 +167,11 @@ impl Distribution2D {
     }
 
     /// Density at (u, v) ∈ [0, 1]².
+    #[inline]
     pub fn pdf(&self, uv: Vec2) -> f32 {
         let row = self.marginal.cell(uv.y);
-        self.marginal.pdf(uv.y) * self.conditional[row].pdf(uv.x)
+        let col = self.conditional[0].cell(uv.x);
+        self.density[row * self.width + col]
     }
 }
 
@@ -193,6 +250,41 @@ pub fn power_heuristic(a: f32, b: f32) -> f32 {
 #[cfg(test)]
 mod light_sampling_tests {
     use super::*;
+
+    /// The alias method draws each cell with its probability (a χ² test) and positions
+    /// uniformly within it; zero cells are never drawn.
+    #[test]
+    fn alias_sampling_draws_cells_by_their_weight() {
+        let func = [0.0f32, 3.0, 1.0, 0.0, 6.0, 0.5, 2.5, 0.0];
+        let d = Distribution1D::new(&func);
+        let total: f32 = func.iter().sum();
+        let n = 400_000;
+        let mut counts = [0u64; 8];
+        let mut halves = [0u64; 2];
+        let mut rng = crate::rng::Rng::new(11, 5);
+        for _ in 0..n {
+            let (x, cell) = d.sample(rng.uniform());
+            assert!((0.0..1.0).contains(&x) && (x * 8.0) as usize == cell, "{x} {cell}");
+            counts[cell] += 1;
+            if cell == 4 {
+                halves[((x * 8.0 - 4.0) * 2.0) as usize] += 1;
+            }
+        }
+        let mut chi2 = 0.0;
+        for (c, &f) in counts.iter().zip(&func) {
+            let expected = n as f64 * (f / total) as f64;
+            if expected == 0.0 {
+                assert_eq!(*c, 0);
+            } else {
+                chi2 += (*c as f64 - expected).powi(2) / expected;
+            }
+        }
+        // 4 degrees of freedom: P(χ² > 18.47) = 0.001.
+        assert!(chi2 < 18.47, "χ² {chi2}: {counts:?}");
+        let h = (halves[0] as f64 - halves[1] as f64).abs() / ((halves[0] + halves[1]) as f64).sqrt();
+        assert!(h < 4.0, "within-cell positions are not uniform: {halves:?}");
+        assert_eq!(Distribution1D::new(&[0.0, 0.0]).sample(0.7).1, 1);
+    }
 
     #[test]
     fn power_heuristic_weights_sum_to_one() {
