@@ -191,6 +191,9 @@ pub fn power_heuristic(a: f32, b: f32) -> f32 {
 }
 
 #[cfg(test)]
+pub(crate) mod chi2;
+
+#[cfg(test)]
 mod light_sampling_tests {
     use super::*;
 
