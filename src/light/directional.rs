@@ -38,10 +38,15 @@ impl Directional {
         self.irradiance.scaled(1.0 / (std::f32::consts::PI * sin2))
     }
 
-    /// Whether a world direction lies within the disc.
+    /// Whether a world direction (unit, to f32's rounding) lies within the disc.
+    ///
+    /// By 1 − cos θ = |dir − axis|² / 2 rather than cos θ ≥ cos θ_max: for a small disc cos θ
+    /// is within a few ulps of 1 (the sun's 0.27° is 1.1·10⁻⁵ from it), so the rounding of
+    /// the cosine, and of a direction's length, would move the disc's edge by a per cent of
+    /// its solid angle; the difference vector keeps its relative precision.
     #[inline]
     pub fn contains(&self, dir: Vec3) -> bool {
-        !self.is_delta() && dir.dot(self.direction) >= self.cos_angle
+        !self.is_delta() && 0.5 * (dir - self.direction).length_squared() <= self.one_minus_cos
     }
 
     /// The light seen from anywhere: its direction and E (delta), or a uniform direction in
