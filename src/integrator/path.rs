@@ -628,7 +628,7 @@ impl<'a, 'm> PathTracer<'a, 'm> {
         let material = &self.scene.materials[sh.material as usize];
         let mut total = Vec4::ZERO;
         if !material.emission.is_black()
-            && (material.emission_two_sided || ray.dir.dot(Vec3::from(sh.ng)) < 0.0)
+            && (material.emission_two_sided || self.meets_emitting_side(ray, &h, &sh))
         {
             let w = self.emission_weight(seg, ray, &h);
             if w > 0.0 {
@@ -786,6 +786,23 @@ impl<'a, 'm> PathTracer<'a, 'm> {
         self.follow(&next, dir, s.lobe, w, pdf);
     }
 
+    /// Whether `ray` meets the emitting side of the one-sided emitter it hits at `h`: the side
+    /// its light samples are taken from — a triangle light's emitting normal (for a mesh with
+    /// vertex normals the side they point to, which may be against the winding), else the
+    /// geometric normal's.
+    #[inline]
+    fn meets_emitting_side(&self, ray: &Ray, h: &Hit, sh: &SurfaceHit) -> bool {
+        let lights = &self.scene.lights;
+        let front = match lights
+            .of_primitive(h.geom_id, h.prim_id)
+            .map(|i| lights.get(i))
+        {
+            Some(Light::Triangle(t)) => t.n,
+            _ => Vec3::from(sh.ng),
+        };
+        ray.dir.dot(front) < 0.0
+    }
+
     /// The MIS weight of the emission a path meets at hit `h` of `ray` (its segment `seg`):
     /// 1 from the camera and after a delta lobe, else the BSDF sample's share against the
     /// light sample that could have found the same point (as the light strategy says).
@@ -919,8 +936,18 @@ impl<'a, 'm> PathTracer<'a, 'm> {
             return;
         }
         let mut shadow = spawn(next.p, next.ng, ls.wi, self.offset_floor);
-        // Short of the light's own surface.
-        shadow.tfar = ls.distance * (1.0 - SHADOW_MARGIN);
+        if ls.distance.is_finite() {
+            // Aimed from the lifted origin at the light's point, and short of it: along `wi`
+            // itself the lifted ray is a parallel line, which near a curved light's silhouette
+            // meets the light well before `distance` (its own surface would occlude it).
+            let to = (next.p + ls.wi * ls.distance) - shadow.origin;
+            let length = to.length();
+            if !(length > 0.0 && length.is_finite()) {
+                return;
+            }
+            shadow.dir = to / length;
+            shadow.tfar = length * (1.0 - SHADOW_MARGIN);
+        }
         self.counts.shadow += 1;
         self.out.shadows.push(Shadow {
             path: self.path,
