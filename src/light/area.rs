@@ -75,7 +75,7 @@ impl Triangle {
         let d2 = to.length_squared();
         let d = d2.sqrt();
         let wi = to / d;
-        if !(d > 0.0 && d.is_finite()) || !self.emits_towards(wi) {
+        if !(d > 0.0 && d.is_finite() && self.emits_towards(wi)) {
             return None;
         }
         let pdf = area_to_solid_angle(d2, wi.dot(self.n), self.area);

@@ -121,7 +121,7 @@ mod tests {
                 .map(|l| l as f32)
                 .max_by(|a, b| planck(*a, kelvin).total_cmp(&planck(*b, kelvin)))
                 .unwrap();
-            let wien = 2.897_771_955e6 / kelvin;
+            let wien = 2.897_772e6 / kelvin;
             assert!(
                 (peak - wien).abs() <= 1.0,
                 "{kelvin} K: peak {peak}, Wien {wien}"
