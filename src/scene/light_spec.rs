@@ -68,7 +68,7 @@ impl Amount {
         match (temperature, self) {
             (None, a) => Ok(Emission::rgb(a.rgb().into())),
             (Some(t), _) if !BLACKBODY_KELVIN.contains(&t) => Err(format!(
-                "temperature must be in {}..={} K, found {t}",
+                "temperature must be between {} and {} K, found {t}",
                 BLACKBODY_KELVIN.start(),
                 BLACKBODY_KELVIN.end()
             )),
@@ -326,7 +326,7 @@ impl TryFrom<LightFields> for LightSpec {
                 }
                 let angle = match f.angle {
                     None => 0.0,
-                    Some(a) if a == 0.0 => 0.0,
+                    Some(0.0) => 0.0,
                     Some(a) => angle_in(a, "angle", 90.0)?,
                 };
                 LightSpec::Directional {
@@ -346,8 +346,11 @@ impl TryFrom<LightFields> for LightSpec {
                         edge1,
                         edge2,
                     },
-                    _ => {
-                        return Err("an area light is a sphere (`center`, `radius`) or a quad (`corner`, `edge1`, `edge2`)".into())
+                    (c, r, q, e1, e2) => {
+                        let sphere = c.is_some() || r.is_some();
+                        let quad = q.is_some() || e1.is_some() || e2.is_some();
+                        let which = if sphere && quad { ", not both" } else { "" };
+                        return Err(format!("an area light is a sphere (`center`, `radius`) or a quad (`corner`, `edge1`, `edge2`){which}"));
                     }
                 };
                 LightSpec::Area {
