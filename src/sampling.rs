@@ -267,7 +267,10 @@ mod light_sampling_tests {
         let mut rng = crate::rng::Rng::new(11, 5);
         for _ in 0..n {
             let (x, cell) = d.sample(rng.uniform());
-            assert!((0.0..1.0).contains(&x) && (x * 8.0) as usize == cell, "{x} {cell}");
+            assert!(
+                (0.0..1.0).contains(&x) && (x * 8.0) as usize == cell,
+                "{x} {cell}"
+            );
             counts[cell] += 1;
             if cell == 4 {
                 halves[((x * 8.0 - 4.0) * 2.0) as usize] += 1;
@@ -284,7 +287,8 @@ mod light_sampling_tests {
         }
         // 4 degrees of freedom: P(χ² > 18.47) = 0.001.
         assert!(chi2 < 18.47, "χ² {chi2}: {counts:?}");
-        let h = (halves[0] as f64 - halves[1] as f64).abs() / ((halves[0] + halves[1]) as f64).sqrt();
+        let h =
+            (halves[0] as f64 - halves[1] as f64).abs() / ((halves[0] + halves[1]) as f64).sqrt();
         assert!(h < 4.0, "within-cell positions are not uniform: {halves:?}");
         assert_eq!(Distribution1D::new(&[0.0, 0.0]).sample(0.7).1, 1);
     }

@@ -260,7 +260,7 @@ pub struct EnvMap {
 /// `uniform_fraction`.
 #[derive(Debug, Clone)]
 struct Sampler {
-    distribution: Option<Distribution2D>,
+    distribution: Option<Box<Distribution2D>>,
     uniform_fraction: f32,
 }
 
@@ -601,7 +601,7 @@ impl Sampler {
         let total: f64 = weights.iter().map(|&w| w as f64).sum();
         if total > 0.0 && total.is_finite() {
             Sampler {
-                distribution: Some(Distribution2D::new(&weights, width, height)),
+                distribution: Some(Box::new(Distribution2D::new(&weights, width, height))),
                 uniform_fraction,
             }
         } else {

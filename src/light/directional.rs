@@ -17,8 +17,6 @@ pub struct Directional {
     /// Unit direction towards the light.
     pub direction: Vec3,
     pub irradiance: Emission,
-    /// cos of the disc's half-angle (1: a delta light).
-    pub cos_angle: f32,
     /// 1 − cos of the half-angle, exactly (0: a delta light).
     pub one_minus_cos: f32,
 }

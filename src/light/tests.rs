@@ -481,7 +481,6 @@ fn directional_disc_sampling_matches_pdf_li() {
         let d = Directional {
             direction,
             irradiance: Emission::rgb(Vec3::new(3.0, 2.0, 1.0)),
-            cos_angle: half.cos(),
             one_minus_cos: crate::sampling::one_minus_cos(half.sin().powi(2)),
         };
         assert!(!d.is_delta());
@@ -651,7 +650,6 @@ fn light_samples_estimate_closed_form_irradiance() {
     let d = Directional {
         direction: Vec3::Y,
         irradiance: Emission::rgb(Vec3::splat(2.0)),
-        cos_angle: half.cos(),
         one_minus_cos: crate::sampling::one_minus_cos(half.sin().powi(2)),
     };
     let (got, se) = irradiance_estimate(&Light::Directional(d), &env, Vec3::ZERO, Vec3::Y, 100_000);

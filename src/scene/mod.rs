@@ -859,7 +859,6 @@ impl Scene {
                 Light::Directional(Directional {
                     direction: d.normalize(),
                     irradiance: Emission::rgb(e),
-                    cos_angle: 1.0,
                     one_minus_cos: 0.0,
                 }),
                 e.max_element(),
@@ -924,7 +923,6 @@ impl Scene {
                         Light::Directional(Directional {
                             direction: d,
                             irradiance: *irradiance,
-                            cos_angle: half.cos(),
                             one_minus_cos,
                         }),
                         irradiance,
