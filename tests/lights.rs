@@ -380,6 +380,30 @@ fn emitting_box_furnace(backend: Backend) {
 
 /// A diffuse sphere and a rough gold sphere on a diffuse floor, lit by a small rectangular
 /// light (`light`), or by a constant environment (`environment`).
+/// A diffuse clay sphere and a rough gold one of roughness `alpha` side by side on the floor.
+fn two_spheres(alpha: f32) -> String {
+    format!(
+        r#"[[material]]
+name = "clay"
+type = "diffuse"
+kd = [0.7, 0.4, 0.2]
+[[material]]
+name = "rough_gold"
+type = "roughconductor"
+medium = "gold"
+alpha = {alpha}
+[[sphere]]
+center = [-0.6, 0.5, 0]
+radius = 0.5
+material = "clay"
+[[sphere]]
+center = [0.6, 0.5, 0]
+radius = 0.5
+material = "rough_gold"
+"#
+    )
+}
+
 fn agreement_scene(mode: &str, lit_by: &str) -> String {
     let (background, light) = match lit_by {
         "light" => (
@@ -400,25 +424,9 @@ fn agreement_scene(mode: &str, lit_by: &str) -> String {
     };
     head.scene(&format!(
         r#"{}
-[[material]]
-name = "clay"
-type = "diffuse"
-kd = [0.7, 0.4, 0.2]
-[[material]]
-name = "rough_gold"
-type = "roughconductor"
-medium = "gold"
-alpha = 0.3
-[[sphere]]
-center = [-0.6, 0.5, 0]
-radius = 0.5
-material = "clay"
-[[sphere]]
-center = [0.6, 0.5, 0]
-radius = 0.5
-material = "rough_gold"
-{light}"#,
-        floor(0.5)
+{}{light}"#,
+        floor(0.5),
+        two_spheres(0.3)
     ))
 }
 
@@ -662,24 +670,7 @@ fn every_light_scene(mode: &str) -> String {
     };
     head.scene(&format!(
         r#"{}
-[[material]]
-name = "clay"
-type = "diffuse"
-kd = [0.7, 0.4, 0.2]
-[[material]]
-name = "rough_gold"
-type = "roughconductor"
-medium = "gold"
-alpha = 0.2
-[[sphere]]
-center = [-0.6, 0.5, 0]
-radius = 0.5
-material = "clay"
-[[sphere]]
-center = [0.6, 0.5, 0]
-radius = 0.5
-material = "rough_gold"
-emission = {{ radiance = 0.2, temperature = 3000 }}
+{}emission = {{ radiance = 0.2, temperature = 3000 }}
 [[light]]
 type = "area"
 corner = [-0.6, 2.5, -0.4]
@@ -707,7 +698,8 @@ direction = [1, 2, 1]
 irradiance = 1.5
 angle = 3
 "#,
-        floor(0.5)
+        floor(0.5),
+        two_spheres(0.2)
     ))
 }
 

@@ -11,8 +11,8 @@
 //!
 //! Paths are traced as a *wavefront*: the render loop traces a whole wave of rays (first the
 //! camera rays of a batch of pixel samples, then every continuation ray they spawned) with one
-//! call of the backend — [`Traverse::intersect_coherent`] for the camera rays,
-//! [`Traverse::intersect_many`] (packets on Embree where the rays agree in direction) for the
+//! call of the backend — [`Traverse::intersect_coherent`](crate::accel::Traverse::intersect_coherent) for the camera rays,
+//! [`Traverse::intersect_many`](crate::accel::Traverse::intersect_many) (packets on Embree where the rays agree in direction) for the
 //! others — and shades each hit with
 //! [`PathTracer::shade`], which adds what the vertex emits to the path's radiance and queues
 //! the path's next rays ([`Segment`]s, carrying their full throughput from the camera) for the

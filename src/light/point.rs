@@ -13,18 +13,26 @@ pub struct Point {
     pub intensity: Emission,
 }
 
+/// The unit direction from `p` to a point light at `position`, the distance and its square;
+/// `None` where they coincide or are too far apart for f32.
+#[inline]
+pub(super) fn towards(p: Vec3, position: Vec3) -> Option<(Vec3, f32, f32)> {
+    let to = position - p;
+    let d2 = to.length_squared();
+    if d2 == 0.0 || !d2.is_finite() {
+        return None;
+    }
+    let d = d2.sqrt();
+    Some((to / d, d, d2))
+}
+
 impl Point {
     /// The light seen from `p`: direction, I / d², distance.
     #[inline]
     pub fn sample_li(&self, p: Vec3) -> Option<LightSample> {
-        let to = self.position - p;
-        let d2 = to.length_squared();
-        if d2 == 0.0 || !d2.is_finite() {
-            return None;
-        }
-        let d = d2.sqrt();
+        let (wi, d, d2) = towards(p, self.position)?;
         Some(LightSample {
-            wi: to / d,
+            wi,
             emission: self.intensity.scaled(1.0 / d2),
             pdf: 1.0,
             distance: d,

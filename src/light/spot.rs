@@ -37,13 +37,7 @@ impl Spot {
     /// The light seen from `p`: I·falloff / d².
     #[inline]
     pub fn sample_li(&self, p: Vec3) -> Option<LightSample> {
-        let to = self.position - p;
-        let d2 = to.length_squared();
-        if d2 == 0.0 || !d2.is_finite() {
-            return None;
-        }
-        let d = d2.sqrt();
-        let wi = to / d;
+        let (wi, d, d2) = super::point::towards(p, self.position)?;
         let f = self.falloff(-wi.dot(self.axis));
         if f == 0.0 {
             return None;
