@@ -43,8 +43,9 @@ use crate::spectrum::LUMINANCE;
 use crate::spectrum::{lanes::hero_lane, LaneSample, LaneTable};
 use glam::{Vec2, Vec3, Vec3A, Vec4};
 
-/// How far short of a light's point a shadow ray stops, relative to the distance: the light's
-/// own surface must not occlude it.
+/// How far short of a light's point a shadow ray stops at most, relative to the distance (it
+/// stops short by the spawn offset at that point where that is less): the light's own surface
+/// must not occlude it.
 const SHADOW_MARGIN: f32 = 1e-4;
 
 /// Index of the air medium in [`Scene::media`].
@@ -963,13 +964,16 @@ impl<'a, 'm> PathTracer<'a, 'm> {
             // Aimed from the lifted origin at the light's point, and short of it: along `wi`
             // itself the lifted ray is a parallel line, which near a curved light's silhouette
             // meets the light well before `distance` (its own surface would occlude it).
-            let to = (next.p + ls.wi * ls.distance) - shadow.origin;
+            let point = next.p + ls.wi * ls.distance;
+            let to = point - shadow.origin;
             let length = to.length();
             if !(length > 0.0 && length.is_finite()) {
                 return;
             }
             shadow.dir = to / length;
-            shadow.tfar = length * (1.0 - SHADOW_MARGIN);
+            // Short by the offset rays leave surfaces with there, at most a relative margin.
+            let margin = spawn_offset(point, self.offset_floor).min(length * SHADOW_MARGIN);
+            shadow.tfar = length - margin;
         }
         self.counts.shadow += 1;
         self.out.shadows.push(Shadow {

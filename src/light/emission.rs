@@ -14,8 +14,9 @@ const HC: f64 = 6.626_070_15e-34 * 299_792_458.0;
 const K_B: f64 = 1.380_649e-23;
 
 /// The temperatures a blackbody emission may have, in kelvin (a candle is 1850 K, the sun's
-/// surface 5772 K, the hottest stars 50 000 K).
-pub const BLACKBODY_KELVIN: std::ops::RangeInclusive<f32> = 100.0..=100_000.0;
+/// surface 5772 K, the hottest stars 50 000 K); below 1000 K a blackbody's visible light is
+/// too faint a part of it for f32 to carry.
+pub const BLACKBODY_KELVIN: std::ops::RangeInclusive<f32> = 1000.0..=100_000.0;
 
 /// Planck's law up to a constant factor: B(λ, T) ∝ λ⁻⁵ / (exp(hc / (λ k_B T)) − 1), with λ in
 /// nm (the constant 2hc² cancels in the normalisation to a luminance).

@@ -337,15 +337,27 @@ impl TryFrom<LightFields> for LightSpec {
                 }
             }
             "area" => {
+                let finite = |v: [f32; 3]| v.iter().all(|x| x.is_finite());
                 let shape = match (f.center, f.radius, f.corner, f.edge1, f.edge2) {
                     (Some(center), Some(radius), None, None, None) => {
+                        if !(finite(center) && radius.is_finite() && radius > 0.0) {
+                            return Err(format!(
+                                "an area sphere needs a finite centre and a positive radius, found radius {radius}"
+                            ));
+                        }
                         AreaShape::Sphere { center, radius }
                     }
-                    (None, None, Some(corner), Some(edge1), Some(edge2)) => AreaShape::Quad {
-                        corner,
-                        edge1,
-                        edge2,
-                    },
+                    (None, None, Some(corner), Some(edge1), Some(edge2)) => {
+                        let area = glam::Vec3::from(edge1).cross(edge2.into()).length_squared();
+                        if !(finite(corner) && finite(edge1) && finite(edge2) && area > 0.0) {
+                            return Err("an area quad needs a finite corner and two finite edges that are not parallel".into());
+                        }
+                        AreaShape::Quad {
+                            corner,
+                            edge1,
+                            edge2,
+                        }
+                    }
                     (c, r, q, e1, e2) => {
                         let sphere = c.is_some() || r.is_some();
                         let quad = q.is_some() || e1.is_some() || e2.is_some();

@@ -514,12 +514,13 @@ impl Scene {
         }
         // `area` lights of their own: black shapes with an emitting material each.
         let (mut area_spheres, mut area_quads) = (Vec::new(), Vec::new());
-        for light in &file.lights {
+        for (k, light) in file.lights.iter().enumerate() {
             let file::LightSpec::Area { shape, emission } = light.get_ref() else {
                 continue;
             };
             let line = file.line_of(light.span().start).unwrap_or(0);
-            let name = format!("area light (line {line})");
+            // Unique per light (two may share a line), and not a name a scene would use.
+            let name = format!("area light #{k} (line {line})");
             let mut lamp = Material::new(&name, 0, Surface::Diffuse);
             lamp.kd = Vec3::ZERO;
             lamp.emission = emission.radiance;
@@ -919,15 +920,22 @@ impl Scene {
                     let d = finite(*direction, "direction")?.normalize();
                     let half = angle.to_radians();
                     let one_minus_cos = crate::sampling::one_minus_cos(half.sin().powi(2));
-                    (
-                        Light::Directional(Directional {
-                            direction: d,
-                            irradiance: *irradiance,
-                            one_minus_cos,
-                        }),
-                        irradiance,
-                        "irradiance",
-                    )
+                    let light = Directional {
+                        direction: d,
+                        irradiance: *irradiance,
+                        one_minus_cos,
+                    };
+                    if !light.is_delta() {
+                        // What the camera sees of a disc is its radiance E / (π sin²θ).
+                        let l = light.radiance().rgb.max_element();
+                        if l.is_nan() || l > MAX_RADIANCE {
+                            return Err(at(format!(
+                                "light: a disc of {angle}° with irradiance {} has radiance {l:e}, above the largest specula accepts ({MAX_RADIANCE:e}); widen the angle or use angle = 0",
+                                vec3_text(irradiance.rgb)
+                            )));
+                        }
+                    }
+                    (Light::Directional(light), irradiance, "irradiance")
                 }
                 file::LightSpec::Area { .. } | file::LightSpec::Environment { .. } => continue,
             };
