@@ -145,17 +145,21 @@ impl Chooser {
         let mut pmf = Vec::with_capacity(powers.len());
         let mut cdf = Vec::with_capacity(powers.len() + 1);
         let mut sum = 0.0f64;
-        cdf.push(0.0);
+        cdf.push(0.0f32);
         for &p in powers {
-            let p = if total > 0.0 { power(p) / total } else { 0.0 };
-            pmf.push(p as f32);
-            sum += p;
+            sum += if total > 0.0 { power(p) / total } else { 0.0 };
             cdf.push(sum as f32);
         }
         if let Some(last) = cdf.last_mut() {
             if total > 0.0 {
                 *last = 1.0;
             }
+        }
+        // Each light's probability is the width of its interval of the f32 running sums that
+        // `choose` searches, so that the two agree exactly (a light too faint for an interval
+        // of its own is never chosen, and says so).
+        for w in cdf.windows(2) {
+            pmf.push((w[1] - w[0]).max(0.0));
         }
         Chooser { pmf, cdf }
     }
