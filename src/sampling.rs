@@ -50,11 +50,7 @@ impl Distribution1D {
 
     /// Density at x ∈ [0, 1].
     pub fn pdf(&self, x: f32) -> f32 {
-        if self.integral > 0.0 {
-            (self.func[self.cell(x)] as f64 / self.integral) as f32
-        } else {
-            1.0
-        }
+        self.cell_pdf(self.cell(x))
     }
 
     /// (x ∈ [0, 1), cell index) for u ∈ [0, 1): a cell drawn with probability proportional to

@@ -31,7 +31,7 @@ use crate::accel::Hit;
 use crate::accel::Ray;
 use crate::bsdf::{BsdfSample, Frame, Lobe, SurfaceBsdf};
 use crate::integrator::RayCounts;
-use crate::light::Light;
+use crate::light::{Chooser, Light};
 use crate::optics;
 use crate::rng::Rng;
 use crate::sampling::power_heuristic;
@@ -502,6 +502,16 @@ fn lift(p: Vec3A, side: Vec3A, floor: f32) -> Vec3A {
     spawn_offset(p.into(), floor) * side
 }
 
+/// Beer–Lambert per lane over a distance `d`: Tr = exp(−σa d).
+#[inline]
+fn transmittance(sigma_a: Vec4, d: f32) -> Vec4 {
+    Vec4::from_array(
+        sigma_a
+            .to_array()
+            .map(|s| optics::beer_lambert(s as f64, d as f64) as f32),
+    )
+}
+
 /// The lanes that carry radiance at the start of a path: R, G, B in RGB mode (lane 3 unused),
 /// all four wavelengths in spectral mode.
 #[inline]
@@ -552,6 +562,15 @@ impl<'a, 'm> PathTracer<'a, 'm> {
         &mut self.paths.rngs[self.path as usize]
     }
 
+    /// How path `k` turns RGB into its lanes: as it is (RGB mode) or at its wavelengths.
+    #[inline]
+    fn colour_of(&self, k: usize) -> Colour<'a> {
+        match self.lane_table {
+            None => Colour::Rgb,
+            Some(table) => Colour::Spectral(table, self.paths.samples[k]),
+        }
+    }
+
     /// Queues a continuation ray of this path for the next wave.
     #[inline]
     fn push(&mut self, kind: RayKind, seg: Segment, ray: Ray) {
@@ -592,10 +611,7 @@ impl<'a, 'm> PathTracer<'a, 'm> {
             return;
         };
         self.active = self.paths.active[k];
-        self.colour = match self.lane_table {
-            None => Colour::Rgb,
-            Some(table) => Colour::Spectral(table, self.paths.samples[k]),
-        };
+        self.colour = self.colour_of(k);
         let l = self.vertex(seg, ray, h);
         self.paths.active[k] = self.active;
         self.paths.radiance[k] += l;
@@ -609,12 +625,7 @@ impl<'a, 'm> PathTracer<'a, 'm> {
         let sh = self.scene.shading(ray, &h);
         if let Some(sigma_a) = self.media.absorption(stack.current()) {
             // Beer–Lambert over the segment just travelled: Tr = exp(−σa d).
-            let d = h.t * ray.dir.length();
-            let tr = Vec4::from_array(
-                sigma_a
-                    .to_array()
-                    .map(|s| optics::beer_lambert(s as f64, d as f64) as f32),
-            );
+            let tr = transmittance(sigma_a, h.t * ray.dir.length());
             if self.policy.roulette && !self.policy.splits(depth) {
                 let luminance = match self.colour {
                     Colour::Rgb => Some(Vec4::from((LUMINANCE, 0.0))),
@@ -631,10 +642,19 @@ impl<'a, 'm> PathTracer<'a, 'm> {
         }
         let material = &self.scene.materials[sh.material as usize];
         let mut total = Vec4::ZERO;
-        if !material.emission.is_black()
-            && (material.emission_two_sided || self.meets_emitting_side(ray, &h, &sh))
-        {
-            let w = self.emission_weight(seg, ray, &h);
+        if !material.emission.is_black() {
+            let lights = &self.scene.lights;
+            let light = lights.of_primitive(h.geom_id, h.prim_id);
+            // The emitting side is the light's own (a mesh lamp's follows its vertex normals).
+            let front = match light.map(|i| lights.get(i)) {
+                Some(Light::Triangle(t)) => t.n,
+                _ => Vec3::from(sh.ng),
+            };
+            let w = if material.emission_two_sided || ray.dir.dot(front) < 0.0 {
+                self.emission_weight(seg, ray, &h, light)
+            } else {
+                0.0
+            };
             if w > 0.0 {
                 total += beta * material.emission.lanes(&self.colour) * self.active * w;
             }
@@ -790,28 +810,33 @@ impl<'a, 'm> PathTracer<'a, 'm> {
         self.follow(&next, dir, s.lobe, w, pdf);
     }
 
-    /// Whether `ray` meets the emitting side of the one-sided emitter it hits at `h`: the side
-    /// its light samples are taken from — a triangle light's emitting normal (for a mesh with
-    /// vertex normals the side they point to, which may be against the winding), else the
-    /// geometric normal's.
+    /// The MIS weight of the emission a path meets at hit `h` of `ray` (its segment `seg`),
+    /// which is light `light`: see [`met_light_weight`](Self::met_light_weight).
     #[inline]
-    fn meets_emitting_side(&self, ray: &Ray, h: &Hit, sh: &SurfaceHit) -> bool {
-        let lights = &self.scene.lights;
-        let front = match lights
-            .of_primitive(h.geom_id, h.prim_id)
-            .map(|i| lights.get(i))
-        {
-            Some(Light::Triangle(t)) => t.n,
-            _ => Vec3::from(sh.ng),
-        };
-        ray.dir.dot(front) < 0.0
+    fn emission_weight(&self, seg: &Segment, ray: &Ray, h: &Hit, light: Option<u32>) -> f32 {
+        self.met_light_weight(seg, |chooser| {
+            // An emitter that is no light (a degenerate triangle) cannot be sampled.
+            let Some(i) = light else {
+                return 0.0;
+            };
+            let len = ray.dir.length();
+            let (wi, distance) = (ray.dir / len, h.t * len);
+            let env = &self.scene.environment;
+            let pdf = self
+                .scene
+                .lights
+                .get(i)
+                .pdf_li(env, ray.origin, wi, distance);
+            chooser.pmf(i) * pdf
+        })
     }
 
-    /// The MIS weight of the emission a path meets at hit `h` of `ray` (its segment `seg`):
-    /// 1 from the camera and after a delta lobe, else the BSDF sample's share against the
-    /// light sample that could have found the same point (as the light strategy says).
+    /// The weight of a light that a BSDF-sampled segment `seg` meets: 1 from the camera and
+    /// after a delta lobe (no light sample could have found it), else as the strategy says —
+    /// in full (`bsdf`), not at all (`nee`: the light samples count it), or the power
+    /// heuristic against the light sample's density `light_pdf(chooser)` (`mis`).
     #[inline]
-    fn emission_weight(&self, seg: &Segment, ray: &Ray, h: &Hit) -> f32 {
+    fn met_light_weight(&self, seg: &Segment, light_pdf: impl FnOnce(&Chooser) -> f32) -> f32 {
         if seg.pdf == 0.0 {
             return 1.0;
         }
@@ -819,16 +844,7 @@ impl<'a, 'm> PathTracer<'a, 'm> {
             LightSampling::Bsdf => 1.0,
             LightSampling::Nee => 0.0,
             LightSampling::Mis => {
-                let lights = &self.scene.lights;
-                let Some(i) = lights.of_primitive(h.geom_id, h.prim_id) else {
-                    return 1.0;
-                };
-                let len = ray.dir.length();
-                let (wi, distance) = (ray.dir / len, h.t * len);
-                let env = &self.scene.environment;
-                let pmf = lights.chooser(true).pmf(i);
-                let p_light = pmf * lights.get(i).pdf_li(env, ray.origin, wi, distance);
-                power_heuristic(seg.pdf, p_light)
+                power_heuristic(seg.pdf, light_pdf(self.scene.lights.chooser(true)))
             }
         }
     }
@@ -840,14 +856,6 @@ impl<'a, 'm> PathTracer<'a, 'm> {
         let k = seg.path as usize;
         let lights = &self.scene.lights;
         let mut weight = seg.weight * self.paths.active[k];
-        let strategy = self.scene.settings.lights;
-        let mis_chooser = strategy == LightSampling::Mis;
-        let mis = |pdf_light: f32| match strategy {
-            _ if seg.pdf == 0.0 => 1.0,
-            LightSampling::Bsdf => 1.0,
-            LightSampling::Nee => 0.0,
-            LightSampling::Mis => power_heuristic(seg.pdf, pdf_light),
-        };
         if !lights.discs().is_empty() {
             let dir = ray.dir.normalize();
             for &i in lights.discs() {
@@ -855,27 +863,23 @@ impl<'a, 'm> PathTracer<'a, 'm> {
                     continue;
                 };
                 if d.contains(dir) {
-                    let w = mis(lights.chooser(mis_chooser).pmf(i) * d.pdf_li(dir));
-                    let colour = match self.lane_table {
-                        None => Colour::Rgb,
-                        Some(table) => Colour::Spectral(table, self.paths.samples[k]),
-                    };
+                    let w = self.met_light_weight(seg, |chooser| chooser.pmf(i) * d.pdf_li(dir));
+                    let colour = self.colour_of(k);
                     self.paths.radiance[k] += weight * d.radiance().lanes(&colour) * w;
                 }
             }
         }
         if let Some(env) = lights.environment() {
-            if seg.pdf > 0.0 {
-                let pmf = lights.chooser(mis_chooser).pmf(env);
-                let pdf = if pmf > 0.0 {
+            weight *= self.met_light_weight(seg, |chooser| {
+                let pmf = chooser.pmf(env);
+                if pmf > 0.0 {
                     pmf * self.scene.environment.pdf(ray.dir.normalize())
                 } else {
                     0.0
-                };
-                weight *= mis(pdf);
-                if weight == Vec4::ZERO {
-                    return;
                 }
+            });
+            if weight == Vec4::ZERO {
+                return;
             }
         }
         self.out.escapes.push(Escape {
@@ -937,11 +941,7 @@ impl<'a, 'm> PathTracer<'a, 'm> {
             if !ls.distance.is_finite() {
                 return;
             }
-            w *= Vec4::from_array(
-                sigma_a
-                    .to_array()
-                    .map(|s| optics::beer_lambert(s as f64, ls.distance as f64) as f32),
-            );
+            w *= transmittance(sigma_a, ls.distance);
         }
         let w = next.at.beta * w * self.active;
         let (radiance, srgb) = match self.colour {

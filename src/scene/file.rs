@@ -732,9 +732,7 @@ pub(crate) fn vec3<'de, D: serde::Deserializer<'de>>(
 }
 
 /// The elements of an array that must have three numbers, all of them read (and counted).
-pub(crate) fn three<'de, A: serde::de::SeqAccess<'de>>(
-    mut seq: A,
-) -> std::result::Result<[f32; 3], A::Error> {
+fn three<'de, A: serde::de::SeqAccess<'de>>(mut seq: A) -> std::result::Result<[f32; 3], A::Error> {
     let mut v = [0.0; 3];
     let mut n = 0;
     while let Some(x) = seq.next_element::<f32>()? {

@@ -2,7 +2,7 @@
 //! read (so that an error names the table's line). Their meaning is in `docs/scene-format.md`
 //! and in each light's file of [`crate::light`].
 
-use super::file::{opt_vec3, three};
+use super::file::{opt_vec3, Scale};
 use crate::light::{Emission, BLACKBODY_KELVIN};
 use serde::Deserialize;
 
@@ -14,29 +14,14 @@ pub enum Amount {
     Rgb([f32; 3]),
 }
 
+/// Read as a [`Scale`] is (one number or three), then checked.
 impl<'de> Deserialize<'de> for Amount {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Amount, D::Error> {
-        struct NumberOrThree;
-        impl<'de> serde::de::Visitor<'de> for NumberOrThree {
-            type Value = Amount;
-            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-                f.write_str("a number or an array of 3 numbers")
-            }
-            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Amount, E> {
-                Amount::Grey(v as f32).checked().map_err(E::custom)
-            }
-            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Amount, E> {
-                Amount::Grey(v as f32).checked().map_err(E::custom)
-            }
-            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Amount, E> {
-                Amount::Grey(v as f32).checked().map_err(E::custom)
-            }
-            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, seq: A) -> Result<Amount, A::Error> {
-                let v = three(seq)?;
-                Amount::Rgb(v).checked().map_err(serde::de::Error::custom)
-            }
-        }
-        d.deserialize_any(NumberOrThree)
+        let amount = match Scale::deserialize(d)? {
+            Scale::Uniform(g) => Amount::Grey(g),
+            Scale::PerAxis(c) => Amount::Rgb(c),
+        };
+        amount.checked().map_err(serde::de::Error::custom)
     }
 }
 
